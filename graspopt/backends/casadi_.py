@@ -221,33 +221,39 @@ class _Separation:
         return np.asarray(res["x"]).ravel()[:6]
 
 
-def _spurious_apex(problem: GraspProblem, pr: _Primal, z: np.ndarray, lam_eq: np.ndarray) -> list[int]:
+def _spurious_apex(problem: GraspProblem, pr: _Primal, z: np.ndarray, lam_g: np.ndarray) -> list[int]:
     """Contacts at their cone's apex where the convex optimality condition fails.
 
     At an apex the condition is that ``grad_i f + G_i^T lambda`` lies in the contact's dual
     cone (moving force into the contact cannot lower the objective); ``lambda`` are IPOPT's
-    multipliers of ``G x = w`` (CasADi's Lagrangian is ``f + lam_g . g``). Not applied to
-    ``MAX_MARGIN``, whose margin variable and budget couple the contacts.
+    multipliers of ``G x = w`` (CasADi's Lagrangian is ``f + lam_g . g``). For ``MAX_MARGIN``
+    the apex is the shifted one (``f_n = t``), the objective ``-t`` does not depend on the
+    contact's own unknowns and the budget row adds its multiplier to every normal force.
     """
     x = z[: pr.nx]
     kind = problem.objective.kind
+    grad = np.zeros(pr.nx)
+    offs = list(problem.structure.offsets)
+    t_opt = 0.0
     if kind is ObjectiveKind.MAX_MARGIN:
-        return []  # the margin and budget couple the contacts: no per-contact test (polish only)
-    if kind is ObjectiveKind.MIN_NORMAL:
-        grad = np.zeros(pr.nx)
-        grad[list(problem.structure.offsets)] = 1.0
+        t_opt = float(z[-1])
+        if problem.structure.budget:
+            grad[offs] = float(lam_g[-1])
+    elif kind is ObjectiveKind.MIN_NORMAL:
+        grad[offs] = 1.0
     else:  # min squared, and the least-squares feasibility objective
         grad = 2.0 * x
         w_s = problem.objective.torsion_weight if kind is ObjectiveKind.MIN_SQUARED else 1.0
-        for k, c in zip(problem.structure.offsets, problem.contacts):
+        for k, c in zip(offs, problem.contacts):
             if c.model.has_torsion:
                 grad[k + 3] *= w_s
-    g = grad + problem.grasp_matrix().T @ lam_eq
+    g = grad + problem.grasp_matrix().T @ lam_g[:6]
     coef = dual_cone_coefficients(problem, g)
     tol = 1e-7 * (1.0 + float(np.abs(g).max(initial=0.0)))
     out = []
-    for i, (k, c) in enumerate(zip(problem.structure.offsets, problem.contacts)):
-        if x[k] < APEX_TOL and c.f_min == 0.0 and coef[i] < -tol:
+    for i, (k, c) in enumerate(zip(offs, problem.contacts)):
+        at_apex = x[k] - t_opt < APEX_TOL and (kind is ObjectiveKind.MAX_MARGIN or c.f_min == 0.0)
+        if at_apex and coef[i] < -tol:
             out.append(i)
     return out
 
@@ -343,7 +349,7 @@ class CasadiSolver(ReusableSolver):
                 ):
                     z, x, res = z2, z2[: pr.nx], res2
                     notes.append("polish")
-            spurious = _spurious_apex(problem, pr, z, np.asarray(res["lam_g"]).ravel()[:6])
+            spurious = _spurious_apex(problem, pr, z, np.asarray(res["lam_g"]).ravel())
             if not spurious:
                 break
             # a KKT point of the squared cone that is not optimal for the true cone (the cone's
