@@ -5,11 +5,7 @@ The solver object is built once per structure; later solves only push new number
 path for control loops. Clarabel's default tolerances are used unless overridden through
 options (``tol_gap_abs``, ``tol_feas``, ... any ``DefaultSettings`` field).
 
-Status map (Clarabel -> :class:`~graspopt.Status`): ``Solved`` -> optimal; ``AlmostSolved``
--> optimal if the recomputed residuals pass, else numerical failure; ``PrimalInfeasible`` /
-``AlmostPrimalInfeasible`` -> infeasible when the certificate verifies, otherwise the problem
-is re-checked with the feasibility version; ``DualInfeasible`` / ``AlmostDualInfeasible`` ->
-unbounded; anything else -> numerical failure.
+Statuses are mapped by :func:`._interpret.interpret`.
 """
 
 from __future__ import annotations
@@ -19,15 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from ..problem import GraspProblem, ObjectiveKind
-from ..solution import Solution, Status, verify_certificate
+from ..problem import GraspProblem
+from ..solution import Solution
 from ._base import ReusableSolver
 from ._conic import ConicTemplate
+from ._interpret import interpret
 
 __all__ = ["ClarabelSolver"]
-
-#: residual tolerance (relative to 1 + ||w||) accepted for "almost solved" answers
-ACCEPT_TOL = 1e-6
 
 
 def _cones(template: ConicTemplate) -> list[Any]:
@@ -94,55 +88,14 @@ class ClarabelSolver(ReusableSolver):
         return self._interpret(problem, sol, elapsed)
 
     def _interpret(self, problem: GraspProblem, sol: Any, elapsed: float) -> Solution:
-        raw = str(sol.status)
-        name = raw.split(".")[-1]
-        nx = problem.n_vars
-        it = int(sol.iterations)
-        common: dict[str, Any] = {"solve_time": elapsed, "iterations": it, "raw_status": name}
-        if name in ("Solved", "AlmostSolved"):
-            x = np.asarray(sol.x)[:nx]
-            out = Solution.from_x(problem, x, Status.OPTIMAL, self.name, **common)
-            scale = 1.0 + float(np.linalg.norm(problem.required_wrench())) + float(np.abs(x).max(initial=0.0))
-            if name == "AlmostSolved" and out.residuals is not None and out.residuals.max > ACCEPT_TOL * scale:
-                return Solution.from_x(problem, x, Status.NUMERICAL_FAILURE, self.name, **common)
-            return out
-        if name in (
-            "PrimalInfeasible",
-            "AlmostPrimalInfeasible",
-            "InsufficientProgress",
-            "NumericalError",
-            "MaxIterations",
-        ):
-            z = np.asarray(sol.z)
-            cert = verify_certificate(problem, z[:6])
-            if cert.verified:
-                return Solution.from_x(problem, None, Status.INFEASIBLE, self.name, certificate=cert, **common)
-            if (
-                name in ("PrimalInfeasible", "AlmostPrimalInfeasible")
-                or problem.objective.kind is not ObjectiveKind.FEASIBILITY
-            ):
-                # confirm with the pure feasibility version rather than guessing (SPEC 7)
-                return self._confirm(problem, common)
-            return Solution.from_x(problem, None, Status.NUMERICAL_FAILURE, self.name, **common)
-        if name in ("DualInfeasible", "AlmostDualInfeasible"):
-            return Solution.from_x(problem, None, Status.UNBOUNDED, self.name, **common)
-        return Solution.from_x(problem, None, Status.NUMERICAL_FAILURE, self.name, **common)
-
-    def _confirm(self, problem: GraspProblem, common: dict[str, Any]) -> Solution:
-        from ..problem import Objective
-
-        feas = problem.with_objective(Objective.feasibility())
-        if problem.objective.kind is ObjectiveKind.FEASIBILITY:
-            return Solution.from_x(problem, None, Status.NUMERICAL_FAILURE, self.name, **common)
-        second = ClarabelSolver(feas).solve(feas)
-        common = dict(common, raw_status=f"{common['raw_status']} -> feasibility check: {second.raw_status}")
-        if second.status is Status.INFEASIBLE:
-            return Solution.from_x(
-                problem,
-                None,
-                Status.INFEASIBLE,
-                self.name,
-                certificate=second.certificate,
-                **common,
-            )
-        return Solution.from_x(problem, None, Status.NUMERICAL_FAILURE, self.name, **common)
+        name = str(sol.status).split(".")[-1]
+        return interpret(
+            self.name,
+            problem,
+            name,
+            np.asarray(sol.x),
+            np.asarray(sol.z),
+            elapsed=elapsed,
+            iterations=int(sol.iterations),
+            resolve=lambda p: ClarabelSolver(p).solve(p),
+        )
