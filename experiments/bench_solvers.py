@@ -14,7 +14,13 @@ Failures are charged the time limit (1 s) in the shifted geometric mean (shift 1
 qpbenchmark. Times are wall clock around ``solver.solve(problem)`` (data update included), on
 one core.
 
-Usage: ``python experiments/bench_solvers.py [--per-set 20] [--out FILE] [--readme]``
+Batched section (issue F): the 4-contact soft-finger (elliptic) set with ``B = 10000``
+problems, solves per second on one core for the native backend batched (the kernel on arrays,
+and ``solve_many`` from problems to Solution objects), native one by one, and the reused
+Clarabel and cvxpy paths, side by side in the same run; the native answers are checked
+against Clarabel's (status and objective to 1e-6).
+
+Usage: ``python experiments/bench_solvers.py [--per-set 20] [--batch 10000] [--out FILE] [--readme]``
 """
 
 from __future__ import annotations
@@ -123,10 +129,90 @@ def machine_header() -> str:
     )
 
 
+def _rate(seconds: float, count: int) -> float:
+    return count / seconds if seconds > 0 else float("inf")
+
+
+def batched_section(batch: int, seed: int) -> list[str]:
+    """Native batched vs one-by-one vs reused Clarabel / cvxpy on the 4-contact soft set."""
+    probs = make_set("soft_elliptic", 4, batch, seed + 1)
+    solver = go.make_solver(probs[0], "native")
+    solver.solve_batch(probs[:64])  # compile / load the kernel before timing
+    t0 = time.perf_counter()
+    arrays = solver.arrays(probs)
+    t_arrays = time.perf_counter() - t0
+    t_kernel = solver.solve_arrays(*arrays).seconds
+    t0 = time.perf_counter()
+    many = go.solve_many(probs, backend="native")
+    t_many = time.perf_counter() - t0
+    # one-by-one paths, best of 3 interleaved rounds (the machine is noisy; the same for all)
+    k1 = min(batch, 500)
+    solvers = {
+        name: go.make_solver(probs[0], name)
+        for name in ("native", "clarabel", "cvxpy")
+        if name in go.available_backends()
+    }
+    counts = {"native": k1, "clarabel": k1, "cvxpy": min(batch, 100)}
+    rows: dict[str, tuple[float, int, list[go.Solution]]] = {}
+    for rnd in range(3):
+        if rnd:
+            t_kernel = min(t_kernel, solver.solve_arrays(*arrays).seconds)
+        for name, s in solvers.items():
+            s.solve(probs[0])
+            sols = []
+            t0 = time.perf_counter()
+            for p in probs[: counts[name]]:
+                sols.append(s.solve(p))
+            dt = time.perf_counter() - t0
+            if name not in rows or dt < rows[name][0]:
+                rows[name] = (dt, counts[name], sols)
+    ref = rows["clarabel"][2]
+    agree = sum(
+        a.status is b.status and (not b.ok or abs(a.objective - b.objective) <= 1e-6 * max(1.0, abs(b.objective)))
+        for a, b in zip(many, ref)
+    )
+    solved = sum(s.ok for s in many)
+    clar = _rate(rows["clarabel"][0], rows["clarabel"][1])
+    lines = [
+        f"Batched, 4-contact soft-finger (elliptic) set, B = {batch} (one core): "
+        f"{solved}/{batch} optimal; native agrees with Clarabel on {agree}/{len(ref)} checked "
+        "(status, objective to 1e-6); kernel and one-by-one times are the best of 3 interleaved rounds.",
+        "",
+        "| path | solves/s | us per solve | vs reused clarabel |",
+        "|---|---:|---:|---:|",
+    ]
+
+    def row(label: str, rate: float) -> None:
+        lines.append(f"| {label} | {rate:,.0f} | {1e6 / rate:.1f} | {rate / clar:.1f}x |")
+
+    row("native batched: kernel on arrays", _rate(t_kernel, batch))
+    row("native batched: arrays + kernel", _rate(t_kernel + t_arrays, batch))
+    row("native batched: `solve_many` (problems -> Solutions)", _rate(t_many, batch))
+    for name, label in (
+        ("native", "native one by one (reused)"),
+        ("clarabel", "clarabel reused"),
+        ("cvxpy", "cvxpy reused"),
+    ):
+        if name in rows:
+            row(label, _rate(rows[name][0], rows[name][1]))
+    kernel_rate = _rate(t_kernel, batch)
+    many_rate = _rate(t_many, batch)
+    lines += [
+        "",
+        f"Target check: batched native (kernel) {kernel_rate:,.0f} solves/s (target >= 50,000) -> "
+        f"{'met' if kernel_rate >= 50_000 else 'NOT met'}; {kernel_rate / clar:.1f}x reused clarabel "
+        f"(target >= 10x) -> {'met' if kernel_rate >= 10 * clar else 'NOT met'}. Including the gather of "
+        f"the problems' numbers and the Solution objects (`solve_many`): {many_rate:,.0f} solves/s, "
+        f"{many_rate / clar:.1f}x.",
+    ]
+    return lines
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--per-set", type=int, default=20, help="problems per (model, size) set")
     ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--batch", type=int, default=10_000, help="problems in the batched section (0: skip)")
     ap.add_argument("--backends", default=",".join(go.available_backends()))
     ap.add_argument("--out", default=str(ROOT / "results" / "bench_solvers.md"))
     ap.add_argument("--readme", action="store_true", help="also replace the README section")
@@ -199,6 +285,8 @@ def main() -> int:
             f"Target check, 4-contact soft-finger set: reused clarabel is {ratio:.1f}x faster "
             f"than reused cvxpy (target >= 5x) -> {'met' if ratio >= 5 else 'NOT met'}.",
         ]
+    if args.batch > 0 and "native" in backends:
+        lines += [""] + batched_section(args.batch, args.seed)
     report = "\n".join(lines) + "\n"
     print(report)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -246,8 +246,11 @@ class GraspProblem:
 
     @property
     def n_vars(self) -> int:
-        """Number of force unknowns."""
-        return sum(c.n_vars for c in self.contacts)
+        """Number of force unknowns (computed once)."""
+        nv = self.__dict__.get("_n_vars")
+        if nv is None:
+            nv = self.__dict__["_n_vars"] = sum(c.n_vars for c in self.contacts)
+        return nv
 
     def grasp_matrix(self) -> NDArray[np.float64]:
         """Grasp matrix ``G``, shape (6, n_vars), mapping local unknowns to the object wrench.

@@ -5,6 +5,7 @@ Backends, in order of preference for ``backend="auto"``:
 ========== ================================ ==================== =========================
 name       module                           needs (pip extra)    what
 ========== ================================ ==================== =========================
+native     :mod:`.native`                   (numba: fast)        batched interior point, fastest
 clarabel   :mod:`.clarabel_`                clarabel (socp)      hand-built cones, fast re-solve
 cvxpy      :mod:`.cvxpy_`                   cvxpy (socp)         DPP-parameterised model
 casadi     :mod:`.casadi_`                  casadi (casadi)      smooth NLP through IPOPT
@@ -50,6 +51,7 @@ class BackendInfo:
 
 #: Registry in order of preference.
 BACKENDS: tuple[BackendInfo, ...] = (
+    BackendInfo("native", "graspopt.backends.native", "NativeSolver", ("numpy",), "fast"),
     BackendInfo("clarabel", "graspopt.backends.clarabel_", "ClarabelSolver", ("clarabel", "scipy"), "socp"),
     BackendInfo("cvxpy", "graspopt.backends.cvxpy_", "CvxpySolver", ("cvxpy", "clarabel"), "socp"),
     BackendInfo("casadi", "graspopt.backends.casadi_", "CasadiSolver", ("casadi",), "casadi"),
@@ -127,14 +129,16 @@ def solve(problem: GraspProblem, backend: str = "auto", **options: Any) -> Solut
 def solve_many(problems: Iterable[GraspProblem], backend: str = "auto", **options: Any) -> list[Solution]:
     """Solve a batch, building one reusable solver per structure met.
 
-    Returns the solutions in input order.
+    Problems of one structure go to the solver together (:meth:`ReusableSolver.solve_batch`;
+    the native backend solves them in one compiled call). Returns the solutions in input order.
     """
-    solvers: dict[Structure, ReusableSolver] = {}
-    out = []
-    for p in problems:
-        st = p.structure
-        s = solvers.get(st)
-        if s is None:
-            s = solvers[st] = make_solver(p, backend, **options)
-        out.append(s.solve(p))
-    return out
+    plist = list(problems)
+    groups: dict[Structure, list[int]] = {}
+    for k, p in enumerate(plist):
+        groups.setdefault(p.structure, []).append(k)
+    out: list[Solution | None] = [None] * len(plist)
+    for idx in groups.values():
+        solver = make_solver(plist[idx[0]], backend, **options)
+        for k, sol in zip(idx, solver.solve_batch([plist[k] for k in idx]), strict=True):
+            out[k] = sol
+    return [s for s in out if s is not None]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+from collections.abc import Sequence
 from typing import Any
 
 from ..errors import ParameterError, StructureMismatchError
@@ -45,3 +46,7 @@ class ReusableSolver(abc.ABC):
     @abc.abstractmethod
     def solve(self, problem: GraspProblem) -> Solution:
         """Solve ``problem`` (same structure as the one the solver was built for)."""
+
+    def solve_batch(self, problems: Sequence[GraspProblem]) -> list[Solution]:
+        """Solve same-structure problems; solutions in input order (one by one by default)."""
+        return [self.solve(p) for p in problems]

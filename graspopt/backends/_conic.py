@@ -21,6 +21,7 @@ new numbers of any other (:class:`ConicTemplate`).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -31,7 +32,7 @@ from numpy.typing import NDArray
 from ..contact import ContactModel
 from ..problem import GraspProblem, ObjectiveKind, Structure
 
-__all__ = ["ConicData", "ConicProgram", "ConicTemplate", "assemble", "program"]
+__all__ = ["ConicData", "ConicProgram", "ConicTemplate", "assemble", "batch_values", "program"]
 
 
 @dataclass(frozen=True)
@@ -224,6 +225,67 @@ def b_source(problem: GraspProblem) -> NDArray[np.float64]:
             [bud if math.isfinite(bud) else 0.0, 0.0],
         ]
     )
+
+
+def batch_values(
+    prog: ConicProgram, problems: Sequence[GraspProblem]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Numbers of ``B`` problems of one structure at once, vectorised over the batch.
+
+    Returns
+    -------
+    A_vals : ndarray, shape (B, nnz)
+        Entries of ``A`` in the programme's COO order.
+    b : ndarray, shape (B, m)
+        Right-hand sides.
+    p_diag : ndarray, shape (B, n)
+        Diagonal of ``P``.
+    """
+    B = len(problems)
+    first = problems[0]
+    N = len(first.contacts)
+    cs = [c for p in problems for c in p.contacts]
+    frames = np.array([c.frame for c in cs]).reshape(B, N, 3, 3)
+    pos = np.array([c.position for c in cs]).reshape(B, N, 3)
+    mu = np.array([c.mu for c in cs]).reshape(B, N)
+    mut = np.array([c.mu_t for c in cs]).reshape(B, N)
+    fmin = np.array([c.f_min for c in cs]).reshape(B, N)
+    fmax = np.array([c.f_max for c in cs]).reshape(B, N)
+    x, y, z = pos[..., 0, None], pos[..., 1, None], pos[..., 2, None]
+    fx, fy, fz = frames[..., 0, :], frames[..., 1, :], frames[..., 2, :]
+    blocks = np.concatenate([frames, np.stack([y * fz - z * fy, z * fx - x * fz, x * fy - y * fx], axis=2)], axis=2)
+    nx = first.n_vars
+    G = np.zeros((B, 6, nx))
+    for i, (k, c) in enumerate(zip(first.structure.offsets, first.contacts, strict=True)):
+        G[:, :, k : k + 3] = blocks[:, i]
+        if c.model.has_torsion:
+            G[:, 3:, k + 3] = frames[:, i, :, 0]
+    with np.errstate(divide="ignore"):
+        imu = np.where(mu > 0, 1.0 / np.where(mu > 0, mu, 1.0), 0.0)
+        imut = np.where(mut > 0, 1.0 / np.where(mut > 0, mut, 1.0), 0.0)
+    a_src = np.concatenate([G.reshape(B, -1), mu, mut, imu, imut, np.ones((B, 1))], axis=1)
+    if any(p.free for p in problems):
+        w = np.array([p.required_wrench() for p in problems])
+    else:  # w = -(f_e, r_e x f_e + m_e), vectorised
+        fe = np.array([p.f_ext for p in problems])
+        re = np.array([p.r_ext for p in problems])
+        me = np.array([p.m_ext for p in problems])
+        w = -np.concatenate([fe, np.cross(re, fe) + me], axis=1)
+    bud = np.array([p.objective.normal_budget for p in problems])
+    b_src = np.concatenate(
+        [
+            w,
+            fmin,
+            np.where(np.isfinite(fmax), fmax, 0.0),
+            np.where(np.isfinite(bud), bud, 0.0)[:, None],
+            np.zeros((B, 1)),
+        ],
+        axis=1,
+    )
+    p_diag = np.zeros((B, prog.n))
+    tw = np.array([p.objective.torsion_weight for p in problems])
+    p_diag[:, prog.p_idx] = np.where(prog.p_torsion, 2.0 * tw[:, None], 2.0)
+    return prog.a_coef * a_src[:, prog.a_src], prog.b_coef * b_src[:, prog.b_src], p_diag
 
 
 @dataclass(frozen=True)

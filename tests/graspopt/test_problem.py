@@ -118,4 +118,4 @@ def test_unknown_backend_lists_installed():
     with pytest.raises(go.BackendNotAvailableError) as e:
         go.solve(p, backend="gurobi")
     assert "installed" in str(e.value) and "clarabel" in str(e.value)
-    assert go.available_backends()[0] == "clarabel"
+    assert go.available_backends()[0] == "native"

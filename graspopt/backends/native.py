@@ -1,0 +1,341 @@
+"""Native backend: a batched interior-point method specialised to grasp force problems.
+
+In the spirit of Boyd and Wegbreit, "Fast computation of optimal contact forces" (IEEE T-RO
+2007): the conic programme of :mod:`._conic` (the same standard form the Clarabel backend
+passes to Clarabel) is solved by a primal-dual interior-point method on the product of
+second-order cones with its small KKT system factorised directly. The algorithm is
+Clarabel's homogeneous embedding (so infeasible and unbounded problems are detected, with
+the equilibrium multipliers as the certificate, verified independently by
+:func:`~graspopt.solution.verify_certificate`), Nesterov-Todd scaling and Mehrotra's
+predictor-corrector; tolerances are Clarabel's defaults.
+
+What makes it fast:
+
+* everything about the structure is computed once (:func:`._ipm_symbolic.kkt_pattern`):
+  the elimination order (inequality rows, force unknowns, then the six equilibrium rows),
+  the sparse LDL' pattern and where each number goes;
+* a batch of ``B`` problems is one call of a compiled kernel (numba,
+  :mod:`._ipm_kernel`) that loops over the problems (batch outside, iterations inside:
+  problems stop after different numbers of iterations) and allocates nothing per problem;
+* the numbers of a batch are gathered vectorised (:func:`._conic.batch_values`).
+
+Without numba, a vectorised numpy implementation of the same iteration (:mod:`._ipm_numpy`,
+dense KKT solves over the whole batch) is used.
+
+Options (``make_solver(p, "native", **options)``): ``max_iter``, ``tol_gap_abs``,
+``tol_gap_rel``, ``tol_feas``, ``tol_infeas_abs``, ``tol_infeas_rel``, ``tol_ktratio`` and
+their ``reduced_*`` versions (accepted when the iteration stops early), the regularisation
+and refinement settings, ``warm_start_shift`` and ``engine`` (``"auto"``, ``"numba"``,
+``"numpy"``). See :data:`DEFAULTS`.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import MissingExtraError, ParameterError
+from ..problem import GraspProblem
+from ..solution import Solution
+from ._base import ReusableSolver, check_options
+from ._conic import a_source, b_source, batch_values
+from ._interpret import interpret
+from ._ipm_symbolic import KKTPattern, kkt_pattern
+
+__all__ = ["DEFAULTS", "NativeResult", "NativeSolver", "STATUS_NAMES"]
+
+#: status code -> name (Clarabel's names)
+STATUS_NAMES = (
+    "Solved",
+    "PrimalInfeasible",
+    "DualInfeasible",
+    "MaxIterations",
+    "NumericalError",
+    "AlmostSolved",
+    "AlmostPrimalInfeasible",
+    "AlmostDualInfeasible",
+    "InsufficientProgress",
+)
+
+#: default settings, in the kernel's settings-vector order (Clarabel 0.11's defaults)
+DEFAULTS: dict[str, Any] = {
+    "max_iter": 200,
+    "tol_gap_abs": 1e-8,
+    "tol_gap_rel": 1e-8,
+    "tol_feas": 1e-8,
+    "tol_infeas_abs": 1e-8,
+    "tol_infeas_rel": 1e-8,
+    "tol_ktratio": 1e-6,
+    "reduced_tol_gap_abs": 5e-5,
+    "reduced_tol_gap_rel": 5e-5,
+    "reduced_tol_feas": 1e-4,
+    "reduced_tol_infeas_abs": 5e-12,
+    "reduced_tol_infeas_rel": 5e-5,
+    "reduced_tol_ktratio": 1e-4,
+    "static_regularization_constant": 1e-7,
+    "dynamic_regularization_eps": 1e-13,
+    "dynamic_regularization_delta": 2e-7,
+    "iterative_refinement_reltol": 1e-13,
+    "iterative_refinement_abstol": 1e-12,
+    "iterative_refinement_max_iter": 10,
+    "max_step_fraction": 0.99,
+    "min_terminate_step_length": 1e-4,
+    "warm_start_shift": 1e-2,
+    "iterative_refinement": "retry",
+    "lanes": 64,
+    "engine": "auto",
+}
+_CHOICES: dict[str, tuple[str, ...]] = {
+    "engine": ("auto", "numba", "numpy"),
+    # "retry": no refinement, then every solve refined for problems that did not end cleanly;
+    # "dynamic": refine solves whose factorisation needed dynamic regularisation; "always"
+    "iterative_refinement": ("retry", "dynamic", "always"),
+}
+_IR_CODE = {"retry": 0.0, "always": 1.0, "dynamic": 2.0}
+_RANGES: dict[str, tuple[float, float]] = {
+    "max_iter": (1, 10_000),
+    "max_step_fraction": (0.5, 1.0),
+    "iterative_refinement_max_iter": (0, 100),
+    "lanes": (1, 256),
+}
+
+
+#: the kernel's settings vector, in order (engine and lanes are not part of it)
+_SETTING_KEYS = [k for k in DEFAULTS if k not in ("engine", "lanes")]
+
+
+def numba_available() -> bool:
+    """Whether the compiled engine can be used (numba installed), checked without importing it."""
+    return importlib.util.find_spec("numba") is not None
+
+
+@dataclass(frozen=True)
+class NativeResult:
+    """Raw answer of a batch (homogeneous embedding iterates, unscaled).
+
+    Attributes
+    ----------
+    x : ndarray, shape (B, n)
+        Unknowns times ``tau`` (``x / tau`` is the answer).
+    s, z : ndarray, shape (B, m)
+        Slacks and multipliers times ``tau``; ``z[:, :6]`` are the equilibrium multipliers.
+    tau, kappa : ndarray, shape (B,)
+        Embedding variables (``tau -> 0`` flags infeasibility).
+    status : ndarray of int, shape (B,)
+        Index into :data:`STATUS_NAMES`.
+    iterations : ndarray of int, shape (B,)
+        Interior-point iterations.
+    info : ndarray, shape (B, 5)
+        Primal cost, dual cost, absolute gap, primal and dual residuals at the end.
+    seconds : float
+        Wall time of the kernel call [s].
+    """
+
+    x: NDArray[np.float64]
+    s: NDArray[np.float64]
+    z: NDArray[np.float64]
+    tau: NDArray[np.float64]
+    kappa: NDArray[np.float64]
+    status: NDArray[np.int64]
+    iterations: NDArray[np.int64]
+    info: NDArray[np.float64]
+    seconds: float
+
+    @property
+    def names(self) -> list[str]:
+        """Status names, one per problem."""
+        return [STATUS_NAMES[int(k)] for k in self.status]
+
+    def solved(self) -> NDArray[np.bool_]:
+        """Mask of the problems with status ``Solved`` or ``AlmostSolved``, shape (B,)."""
+        return (self.status == 0) | (self.status == 5)
+
+
+class NativeSolver(ReusableSolver):
+    """Reusable native interior-point solver for one structure.
+
+    Parameters
+    ----------
+    problem : GraspProblem
+        Defines the structure.
+    **options
+        See :data:`DEFAULTS`.
+    """
+
+    name = "native"
+
+    def __init__(self, problem: GraspProblem, **options: Any) -> None:
+        super().__init__(problem)
+        opts = check_options(self.name, options, DEFAULTS)
+        for key, (lo, hi) in _RANGES.items():
+            v = opts[key]
+            if not isinstance(v, (int, float)) or not lo <= v <= hi:
+                raise ParameterError(f"native option {key!r}", v, f"a number in [{lo}, {hi}]")
+        for key, v in opts.items():
+            if key not in _RANGES and key not in _CHOICES and (not isinstance(v, (int, float)) or not v >= 0):
+                raise ParameterError(f"native option {key!r}", v, "a number >= 0")
+        for key, allowed in _CHOICES.items():
+            if opts[key] not in allowed:
+                raise ParameterError(f"native option {key!r}", opts[key], "one of " + ", ".join(map(repr, allowed)))
+        engine = opts["engine"]
+        if engine == "auto":
+            engine = "numba" if numba_available() else "numpy"
+        if engine == "numba" and not numba_available():
+            raise MissingExtraError("numba", "fast", "the compiled engine of the native backend")
+        self.engine: str = engine
+        self.options = opts
+        self.pattern: KKTPattern = kkt_pattern(self.structure)
+        self._settings = np.array(
+            [_IR_CODE[opts[k]] if k == "iterative_refinement" else float(opts[k]) for k in _SETTING_KEYS]
+        )
+        self.last: NativeResult | None = None
+
+    # ------------------------------------------------------------------ arrays in, arrays out
+    def arrays(
+        self, problems: Sequence[GraspProblem]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(A_vals (B, nnz), b (B, m), p_diag (B, n))`` of same-structure problems."""
+        for p in problems:
+            self.check(p)
+        return batch_values(self.pattern.prog, problems)
+
+    def solve_arrays(
+        self,
+        A_vals: NDArray[np.float64],
+        b: NDArray[np.float64],
+        p_diag: NDArray[np.float64],
+        warm_start: NativeResult | None = None,
+    ) -> NativeResult:
+        """Solve a batch given as arrays (see :meth:`arrays`); the fast path for sweeps.
+
+        ``warm_start`` is an earlier result of the same batch size: its solved problems
+        start from their answers (pushed into the cones' interior by ``warm_start_shift``).
+        """
+        pat = self.pattern
+        n, m = int(pat.dims[0]), int(pat.dims[1])
+        A_vals = np.ascontiguousarray(A_vals, dtype=float)
+        b = np.ascontiguousarray(b, dtype=float)
+        p_diag = np.ascontiguousarray(p_diag, dtype=float)
+        B = A_vals.shape[0]
+        if A_vals.shape != (B, pat.pos_a.size) or b.shape != (B, m) or p_diag.shape != (B, n):
+            raise ParameterError(
+                "native batch arrays",
+                f"A {A_vals.shape}, b {b.shape}, p {p_diag.shape}",
+                f"shapes (B, {pat.pos_a.size}), (B, {m}), (B, {n})",
+            )
+        warm = np.zeros(B, np.bool_)
+        X0, S0, Z0 = np.zeros((B, n)), np.zeros((B, m)), np.zeros((B, m))
+        if warm_start is not None:
+            if warm_start.x.shape != (B, n):
+                raise ParameterError("warm_start", f"a result of {warm_start.x.shape[0]} problems", f"{B} problems")
+            warm = warm_start.solved()
+            t = np.where(warm, warm_start.tau, 1.0)[:, None]
+            X0, S0, Z0 = warm_start.x / t, warm_start.s / t, warm_start.z / t
+        t0 = time.perf_counter()
+        out = self._run(self._settings, A_vals, b, p_diag, warm, X0, S0, Z0)
+        # second chance for answers that are not clean: refine every solve against the
+        # unregularised KKT matrix, with Clarabel's smaller static regularisation
+        redo = np.flatnonzero(out[5] > 2)
+        if redo.size and self.options["iterative_refinement"] != "always":
+            st = self._settings.copy()
+            st[_SETTING_KEYS.index("iterative_refinement")] = _IR_CODE["always"]
+            st[_SETTING_KEYS.index("iterative_refinement_max_iter")] = max(
+                10.0, st[_SETTING_KEYS.index("iterative_refinement_max_iter")]
+            )
+            st[_SETTING_KEYS.index("static_regularization_constant")] = 1e-8
+            again = self._run(st, A_vals[redo], b[redo], p_diag[redo], warm[redo], X0[redo], S0[redo], Z0[redo])
+            better = np.isin(again[5], (0, 1, 2)) | (again[5] == out[5][redo])
+            for arr, new in zip(out, again, strict=True):
+                arr[redo[better]] = new[better]
+        x, s_, z, tau, kappa, status, iters, info = out
+        res = NativeResult(x, s_, z, tau, kappa, status, iters, info, time.perf_counter() - t0)
+        self.last = res
+        return res
+
+    def _run(
+        self,
+        settings: NDArray[np.float64],
+        A_vals: NDArray[np.float64],
+        b: NDArray[np.float64],
+        p_diag: NDArray[np.float64],
+        warm: NDArray[np.bool_],
+        X0: NDArray[np.float64],
+        S0: NDArray[np.float64],
+        Z0: NDArray[np.float64],
+    ) -> tuple[NDArray[Any], ...]:
+        """One engine call; returns ``(x, s, z, tau, kappa, status, iterations, info)``."""
+        pat = self.pattern
+        n, m = int(pat.dims[0]), int(pat.dims[1])
+        B = A_vals.shape[0]
+        out_x, out_s, out_z = np.zeros((B, n)), np.zeros((B, m)), np.zeros((B, m))
+        tau, kappa = np.zeros(B), np.zeros(B)
+        status, iters = np.zeros(B, np.int64), np.zeros(B, np.int64)
+        info = np.zeros((B, 5))
+        if self.engine == "numba":
+            from . import _ipm_kernel as kern
+
+            kern.solve_batch(
+                int(self.options["lanes"]),
+                pat.dims, pat.soc_start, pat.soc_dim, pat.prog.rows, pat.prog.cols, pat.Kp, pat.Ki, pat.perm,
+                pat.sign, pat.pos_a, pat.pos_diag, pat.pos_soc, pat.pos_soc_ptr, pat.Lp, pat.Li, pat.rp_ptr,
+                pat.rp_i, pat.rp_pos, pat.prog.q, A_vals, b, p_diag, settings, warm, X0, S0, Z0, out_x, out_s,
+                out_z, tau, kappa, status, iters, info,
+            )  # fmt: skip
+        else:
+            from . import _ipm_numpy
+
+            _ipm_numpy.solve_batch(
+                pat, A_vals, b, p_diag, settings, warm, X0, S0, Z0, out_x, out_s, out_z, tau, kappa, status,
+                iters, info,
+            )  # fmt: skip
+        return out_x, out_s, out_z, tau, kappa, status, iters, info
+
+    # ------------------------------------------------------------------ problems in, solutions out
+    def solve(self, problem: GraspProblem, warm_start: bool = False) -> Solution:
+        """Solve one problem; ``warm_start=True`` starts from this solver's previous answer."""
+        self.check(problem)
+        t0 = time.perf_counter()
+        prog = self.pattern.prog
+        A_vals = (prog.a_coef * a_source(problem)[prog.a_src])[None, :]
+        b = (prog.b_coef * b_source(problem)[prog.b_src])[None, :]
+        p_diag = np.zeros((1, prog.n))
+        p_diag[0, prog.p_idx] = np.where(prog.p_torsion, 2.0 * problem.objective.torsion_weight, 2.0)
+        warm = self.last if warm_start and self.last is not None and self.last.x.shape[0] == 1 else None
+        res = self.solve_arrays(A_vals, b, p_diag, warm)
+        return self._solution(problem, res, 0, time.perf_counter() - t0)
+
+    def _solution(self, problem: GraspProblem, res: NativeResult, k: int, elapsed: float) -> Solution:
+        code = int(res.status[k])
+        tau = float(res.tau[k])
+        x = res.x[k, : self.structure.n_vars] / tau if code in (0, 5) and tau > 0 else None
+        return interpret(
+            self.name,
+            problem,
+            STATUS_NAMES[code],
+            x,
+            res.z[k],
+            elapsed=elapsed,
+            iterations=int(res.iterations[k]),
+            resolve=self._resolve,
+        )
+
+    def solve_batch(self, problems: Sequence[GraspProblem], warm_start: NativeResult | None = None) -> list[Solution]:
+        """Solve same-structure problems in one kernel call; solutions in input order."""
+        problems = list(problems)
+        if not problems:
+            return []
+        t0 = time.perf_counter()
+        A_vals, b, p_diag = self.arrays(problems)
+        res = self.solve_arrays(A_vals, b, p_diag, warm_start)
+        each = (time.perf_counter() - t0) / len(problems)
+        return [self._solution(p, res, k, each) for k, p in enumerate(problems)]
+
+    def _resolve(self, problem: GraspProblem) -> Solution:
+        opts = {k: v for k, v in self.options.items() if v != DEFAULTS[k]}
+        return NativeSolver(problem, **opts).solve(problem)

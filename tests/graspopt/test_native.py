@@ -1,0 +1,215 @@
+"""The native interior-point backend against Clarabel, itself, and known answers."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import graspopt as go
+from graspopt import Contact, GraspProblem, Objective, Status
+from graspopt.backends import native
+from graspopt.backends.native import NativeSolver
+
+from .helpers import MODELS, interior_forces, random_contacts, random_feasible, random_infeasible
+
+OBJECTIVES = [Objective.min_normal(), Objective.min_squared(0.5), Objective.max_margin(20.0), Objective.feasibility()]
+ENGINES = ["numba", "numpy"] if native.numba_available() else ["numpy"]
+
+
+def _same_objective(a: go.Solution, b: go.Solution, rel: float = 1e-6) -> bool:
+    return abs(a.objective - b.objective) <= rel * max(1.0, abs(b.objective))
+
+
+def test_registered_first_and_used_by_solve():
+    assert go.available_backends()[0] == "native"
+    p = random_feasible(np.random.default_rng(0), 3)
+    assert go.solve(p).backend == "native"
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 100_000), n=st.integers(2, 8), model=st.sampled_from(MODELS), obj=st.integers(0, 2))
+def test_agrees_with_clarabel_on_feasible(seed, n, model, obj):
+    p = random_feasible(np.random.default_rng(seed), n, model, OBJECTIVES[obj])
+    ref = go.solve(p, backend="clarabel")
+    sol = go.solve(p, backend="native")
+    assert ref.status is Status.OPTIMAL
+    assert sol.status is Status.OPTIMAL, sol.raw_status
+    assert sol.residuals.max <= 1e-7
+    assert _same_objective(sol, ref), (sol.objective, ref.objective)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 100_000), n=st.integers(2, 6), model=st.sampled_from(MODELS), obj=st.sampled_from([0, 1, 3]))
+def test_status_agrees_with_clarabel_on_infeasible(seed, n, model, obj):
+    p = random_infeasible(np.random.default_rng(seed), n, model, OBJECTIVES[obj])
+    ref = go.solve(p, backend="clarabel")
+    sol = go.solve(p, backend="native")
+    assert sol.status is ref.status is Status.INFEASIBLE, sol.raw_status
+    assert sol.certificate is not None and sol.certificate.verified
+    assert sol.certificate.gap > 0
+
+
+def test_batch_equals_one_by_one():
+    # one structure (f_max = 5 N everywhere): feasible loads and a few 100 N ones that are not
+    probs = []
+    for k in range(75):
+        rng = np.random.default_rng(k)
+        cs = tuple(
+            Contact(c.position, c.normal, c.mu, c.model, c.mu_t, 0.0, 5.0)
+            for c in random_contacts(rng, 4, "soft_elliptic")
+        )
+        w = GraspProblem(cs).grasp_matrix() @ interior_forces(rng, cs)
+        load = -w[:3] if k % 15 else 100.0 * w[:3] / np.linalg.norm(w[:3])
+        probs.append(GraspProblem(cs, f_ext=load, m_ext=-w[3:]))
+    solver = NativeSolver(probs[0], lanes=8)  # several chunks and lane refills
+    batch = solver.solve_batch(probs)
+    assert {s.status for s in batch} == {Status.OPTIMAL, Status.INFEASIBLE}
+    for p, b in zip(probs, batch, strict=True):
+        one = NativeSolver(p).solve(p)
+        assert b.status is one.status
+        if b.ok:
+            # lanes never mix: the same arithmetic gives the same bits
+            np.testing.assert_array_equal(b.x, one.x)
+            assert b.iterations == one.iterations
+
+
+def test_solve_many_groups_structures_in_order():
+    rng = np.random.default_rng(3)
+    probs = [random_feasible(rng, n, m) for n in (2, 3) for m in MODELS for _ in range(3)]
+    rng.shuffle(probs)
+    many = go.solve_many(probs)
+    for p, s in zip(probs, many, strict=True):
+        assert s.problem is p
+        assert _same_objective(s, go.solve(p, backend="clarabel"))
+
+
+def test_warm_start_same_answer_fewer_iterations():
+    rng = np.random.default_rng(11)
+    cold_it, warm_it = [], []
+    for _ in range(20):
+        p = random_feasible(rng, 4, "soft_elliptic")
+        moved = GraspProblem(p.contacts, f_ext=1.02 * p.f_ext, m_ext=0.98 * p.m_ext)
+        solver = NativeSolver(p)
+        solver.solve(p)
+        warm = solver.solve(moved, warm_start=True)
+        cold = NativeSolver(moved).solve(moved)
+        assert warm.ok and cold.ok
+        assert _same_objective(warm, cold, 1e-7)
+        cold_it.append(cold.iterations)
+        warm_it.append(warm.iterations)
+    assert np.mean(warm_it) < 0.8 * np.mean(cold_it), (warm_it, cold_it)
+    # batched warm start from an earlier result
+    probs = [random_feasible(np.random.default_rng(k), 4, "soft_elliptic") for k in range(16)]
+    solver = NativeSolver(probs[0])
+    first = solver.solve_arrays(*solver.arrays(probs))
+    again = solver.solve_arrays(*solver.arrays(probs), warm_start=first)
+    assert (again.status == 0).all()
+    assert again.iterations.mean() < first.iterations.mean()
+    # the optimum's force split need not be unique; its cost is
+    np.testing.assert_allclose(again.info[:, 0], first.info[:, 0], rtol=1e-7)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_engines_agree(engine):
+    rng = np.random.default_rng(5)
+    for k in range(12):
+        obj = OBJECTIVES[k % 4]
+        p = random_feasible(rng, 2 + k % 4, MODELS[k % 3], obj) if k % 5 else random_infeasible(rng, 3, MODELS[k % 3])
+        a = NativeSolver(p, engine=engine).solve(p)
+        b = go.solve(p, backend="clarabel")
+        assert a.status is b.status, (k, a.raw_status)
+        if a.ok:
+            assert _same_objective(a, b, 1e-5)
+        else:
+            assert a.certificate is not None and a.certificate.verified
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_frictionless_contact(model):
+    # mu = 0 on one finger: it can only push; two frictional fingers hold the weight
+    cs = (
+        Contact([0.03, 0, 0], [-1, 0, 0], mu=0.5, model=model, mu_t=0.004),
+        Contact([-0.03, 0, 0], [1, 0, 0], mu=0.5, model=model, mu_t=0.004),
+        Contact([0, 0.03, 0], [0, -1, 0], mu=0.0, model="point"),
+    )
+    p = GraspProblem(cs, f_ext=[0, 0, -1.0])
+    sol = go.solve(p, backend="native")
+    ref = go.solve(p, backend="clarabel")
+    assert sol.status is Status.OPTIMAL and _same_objective(sol, ref)
+    np.testing.assert_allclose(sol.tangential[2], 0.0, atol=1e-7)
+    # the frictionless finger alone cannot hold any weight
+    alone = GraspProblem(cs[2:], f_ext=[0, 0, -1.0])
+    bad = go.solve(alone, backend="native")
+    assert bad.status is Status.INFEASIBLE and bad.certificate.verified
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_zero_wrench_gives_zero_forces(model):
+    # every cone at its apex: the degenerate optimum of the minimum-force objectives
+    p = GraspProblem(random_feasible(np.random.default_rng(2), 4, model).contacts)
+    for obj in (Objective.min_normal(), Objective.min_squared()):
+        sol = go.solve(p.with_objective(obj), backend="native")
+        assert sol.status is Status.OPTIMAL
+        np.testing.assert_allclose(sol.x, 0.0, atol=1e-7)
+        assert sol.objective == pytest.approx(0.0, abs=1e-7)
+
+
+def test_redundant_contacts():
+    # the same contact three times (dependent columns of G, a non-unique optimum)
+    c = Contact([0.03, 0, 0], [-1, 0, 0], mu=0.6, model="soft_elliptic", mu_t=0.004)
+    d = Contact([-0.03, 0, 0], [1, 0, 0], mu=0.6, model="soft_elliptic", mu_t=0.004)
+    p = GraspProblem((c, c, c, d), f_ext=[0, 0, -1.2])
+    sol = go.solve(p, backend="native")
+    ref = go.solve(p, backend="clarabel")
+    assert sol.status is Status.OPTIMAL and _same_objective(sol, ref)
+    assert sol.residuals.max < 1e-8
+    # the three copies share one finger's load
+    assert sol.normal[:3].sum() == pytest.approx(sol.normal[3], rel=1e-6)
+
+
+def test_unbounded_margin():
+    # two opposed fingers can squeeze without limit: no budget, no optimum
+    cs = (Contact([0.03, 0, 0], [-1, 0, 0], mu=0.5), Contact([-0.03, 0, 0], [1, 0, 0], mu=0.5))
+    sol = go.solve(GraspProblem(cs, f_ext=[0, 0, -1.0], objective=Objective.max_margin()), backend="native")
+    assert sol.status is Status.UNBOUNDED
+
+
+def test_options_are_validated():
+    p = random_feasible(np.random.default_rng(0), 2)
+    with pytest.raises(go.ParameterError, match="tol_gaps"):
+        NativeSolver(p, tol_gaps=1e-9)
+    with pytest.raises(go.ParameterError, match="max_iter"):
+        NativeSolver(p, max_iter=0)
+    with pytest.raises(go.ParameterError, match="lanes"):
+        NativeSolver(p, lanes=1000)
+    with pytest.raises(go.ParameterError, match="engine"):
+        NativeSolver(p, engine="cuda")
+    with pytest.raises(go.ParameterError, match="iterative_refinement"):
+        NativeSolver(p, iterative_refinement="sometimes")
+    s = NativeSolver(p)
+    with pytest.raises(go.ParameterError, match="batch arrays"):
+        s.solve_arrays(np.zeros((2, 3)), np.zeros((2, 1)), np.zeros((2, 1)))
+
+
+def test_missing_numba_names_the_extra(monkeypatch):
+    monkeypatch.setattr(native, "numba_available", lambda: False)
+    p = random_feasible(np.random.default_rng(0), 2)
+    with pytest.raises(go.MissingExtraError, match="fast"):
+        NativeSolver(p, engine="numba")
+    assert NativeSolver(p).engine == "numpy"  # auto falls back
+
+
+@pytest.mark.parametrize("mode", ["dynamic", "always"])
+def test_refinement_modes_agree(mode):
+    for k in range(6):
+        p = random_feasible(np.random.default_rng(k), 3 + k % 4, MODELS[k % 3], OBJECTIVES[k % 3])
+        a = go.solve(p, backend="native", iterative_refinement=mode)
+        b = go.solve(p, backend="native")
+        assert a.ok and b.ok and _same_objective(a, b, 1e-7)
+
+
+def test_max_iter_reported_not_hidden():
+    p = random_feasible(np.random.default_rng(4), 5, "soft_elliptic")
+    sol = go.solve(p, backend="native", max_iter=2)
+    assert sol.status is Status.NUMERICAL_FAILURE
+    assert "MaxIterations" in sol.raw_status
