@@ -7,7 +7,9 @@ second-order cones with its small KKT system factorised directly. The algorithm 
 Clarabel's homogeneous embedding (so infeasible and unbounded problems are detected, with
 the equilibrium multipliers as the certificate, verified independently by
 :func:`~graspopt.solution.verify_certificate`), Nesterov-Todd scaling and Mehrotra's
-predictor-corrector; tolerances are Clarabel's defaults.
+predictor-corrector; tolerances are Clarabel's defaults, except that max-margin problems use
+gap tolerances of 1e-10 (:data:`MAX_MARGIN_GAP_TOL`; at 1e-8 the margin was seen up to 4e-5
+short on degenerate two-contact problems, with Clarabel too).
 
 What makes it fast:
 
@@ -41,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MissingExtraError, ParameterError
-from ..problem import GraspProblem
+from ..problem import GraspProblem, ObjectiveKind
 from ..solution import Solution
 from ._base import ReusableSolver, check_options
 from ._conic import a_source, b_source, batch_values
@@ -91,6 +93,8 @@ DEFAULTS: dict[str, Any] = {
     "lanes": 64,
     "engine": "auto",
 }
+#: gap tolerances used for ``MAX_MARGIN`` unless given (see ``NativeSolver``)
+MAX_MARGIN_GAP_TOL = 1e-10
 _CHOICES: dict[str, tuple[str, ...]] = {
     "engine": ("auto", "numba", "numpy"),
     # "retry": no refinement, then every solve refined for problems that did not end cleanly;
@@ -173,6 +177,11 @@ class NativeSolver(ReusableSolver):
     def __init__(self, problem: GraspProblem, **options: Any) -> None:
         super().__init__(problem)
         opts = check_options(self.name, options, DEFAULTS)
+        if self.structure.objective is ObjectiveKind.MAX_MARGIN:
+            # the margin's dual is degenerate: at Clarabel's default gap tolerances both Clarabel
+            # and this backend were seen to stop with the margin up to 4e-5 (relative) short
+            for key in ("tol_gap_abs", "tol_gap_rel"):
+                opts[key] = options.get(key, MAX_MARGIN_GAP_TOL)
         for key, (lo, hi) in _RANGES.items():
             v = opts[key]
             if not isinstance(v, (int, float)) or not lo <= v <= hi:

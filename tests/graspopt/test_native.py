@@ -30,7 +30,10 @@ def test_registered_first_and_used_by_solve():
 @given(seed=st.integers(0, 100_000), n=st.integers(2, 8), model=st.sampled_from(MODELS), obj=st.integers(0, 2))
 def test_agrees_with_clarabel_on_feasible(seed, n, model, obj):
     p = random_feasible(np.random.default_rng(seed), n, model, OBJECTIVES[obj])
-    ref = go.solve(p, backend="clarabel")
+    # max margin: Clarabel's default gap tolerance leaves the margin up to 4e-5 short on
+    # degenerate problems, so its reference is solved tighter (as the native backend does)
+    tight = {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11} if obj == 2 else {}
+    ref = go.solve(p, backend="clarabel", **tight)
     sol = go.solve(p, backend="native")
     assert ref.status is Status.OPTIMAL
     assert sol.status is Status.OPTIMAL, sol.raw_status
@@ -206,6 +209,14 @@ def test_refinement_modes_agree(mode):
         a = go.solve(p, backend="native", iterative_refinement=mode)
         b = go.solve(p, backend="native")
         assert a.ok and b.ok and _same_objective(a, b, 1e-7)
+
+
+def test_degenerate_max_margin_is_accurate():
+    # two soft-linear contacts, max margin: slow, degenerate convergence (found by a stress run)
+    rng = np.random.default_rng(1_001_370)
+    p = random_feasible(rng, int(rng.integers(2, 9)), "soft_linear", Objective.max_margin(20.0))
+    exact = go.solve(p, backend="clarabel", tol_gap_abs=1e-12, tol_gap_rel=1e-12)
+    assert _same_objective(go.solve(p, backend="native"), exact, 1e-7)
 
 
 def test_max_iter_reported_not_hidden():
