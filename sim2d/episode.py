@@ -187,17 +187,12 @@ def _have_numba() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
-def _run_fast(sc: Scenario, ctl: Controller) -> Episode:
-    """Run the kinematic-plant loop compiled with numba (:mod:`sim2d._fastloop`)."""
+def _compiled_args(sc: Scenario, ctl: Controller) -> dict[str, Any]:
+    """Constants and a fresh state for the kernels of :mod:`sim2d._fastloop`."""
     from . import _fastloop
 
     g = sc.hand
-    dt = sc.control_period
-    n_warm = int(round(sc.warmup / dt))
-    K = int(round(sc.duration / dt))
-    F = ctl.F
     p = sc.cpg
-    rec = _recorders(K, F)
     geo = np.array(
         [
             g.l1,
@@ -209,42 +204,50 @@ def _run_fast(sc: Scenario, ctl: Controller) -> Episode:
             sc.approach_speed,
             sc.release_speed,
             sc.back_speed,
-            dt,
+            sc.control_period,
         ]
     )
+    fst, fvec, gst, phase, hold, scal, uu, vv = _fastloop.new_state(ctl.state.u, ctl.state.v, ctl.q_init, ctl.tips)
+    return {
+        "cpg_par": np.array([1 / p.tau, 1 / p.tau_prime, p.beta, p.u0]),
+        "W": np.ascontiguousarray(ctl.net.weights),
+        "geo": geo,
+        "bases": np.ascontiguousarray(g.base_positions),
+        "frames": np.ascontiguousarray(g.base_frames),
+        "framesT": np.ascontiguousarray(np.transpose(g.base_frames, (0, 2, 1))),
+        "lo": np.array(g.lower),
+        "hi": np.array(g.upper),
+        "finger_neuron": ctl.finger_neuron.astype(np.int64),
+        "q_init": ctl.q_init.copy(),
+        "tips0": ctl.tips.copy(),
+        "fst": fst,
+        "fvec": fvec,
+        "gst": gst,
+        "phase": phase,
+        "hold": hold,
+        "scal": scal,
+        "uu": uu,
+        "vv": vv,
+    }
+
+
+def _run_fast(sc: Scenario, ctl: Controller) -> Episode:
+    """Run the kinematic-plant loop compiled with numba (:func:`sim2d._fastloop.run`)."""
+    from . import _fastloop
+
+    dt = sc.control_period
+    n_warm = int(round(sc.warmup / dt))
+    K = int(round(sc.duration / dt))
+    rec = _recorders(K, ctl.F)
+    a = _compiled_args(sc, ctl)
     t0 = time.perf_counter()
     _fastloop.run(
-        ctl.state.u.copy(),
-        ctl.state.v.copy(),
-        np.array([1 / p.tau, 1 / p.tau_prime, p.beta, p.u0]),
-        np.ascontiguousarray(ctl.net.weights),
-        sc.physics_dt,
-        sc.substeps,
-        sc.k_s,
-        sc.k_w,
-        geo,
-        np.ascontiguousarray(g.base_positions),
-        np.ascontiguousarray(g.base_frames),
-        np.ascontiguousarray(np.transpose(g.base_frames, (0, 2, 1))),
-        np.array(g.lower),
-        np.array(g.upper),
-        ctl.finger_neuron.astype(np.int64),
-        ctl.q_init.copy(),
-        ctl.tips.copy(),
-        n_warm,
-        K,
-        rec["u"],
-        rec["y"],
-        rec["S"],
-        rec["omega_cmd"],
-        rec["omega"],
-        rec["angle"],
-        rec["q"],
-        rec["phase"],
-        rec["contact"],
-        rec["tips"],
-        rec["slip"],
-    )
+        ctl.state.u.copy(), ctl.state.v.copy(), a["cpg_par"], a["W"], sc.physics_dt, sc.substeps, sc.k_s, sc.k_w,
+        a["geo"], a["bases"], a["frames"], a["framesT"], a["lo"], a["hi"], a["finger_neuron"], a["q_init"],
+        a["tips0"], n_warm, K, a["fst"], a["fvec"], a["gst"], a["phase"], a["hold"], a["scal"], a["uu"], a["vv"],
+        rec["u"], rec["y"], rec["S"], rec["omega_cmd"], rec["omega"], rec["angle"], rec["q"], rec["phase"],
+        rec["contact"], rec["tips"], rec["slip"],
+    )  # fmt: skip
     el = time.perf_counter() - t0
     t_rec = dt * np.arange(K, dtype=float) + dt
     return Episode(
@@ -255,6 +258,64 @@ def _run_fast(sc: Scenario, ctl: Controller) -> Episode:
     )
 
 
+def _run_compiled_controller(sc: Scenario, ctl: Controller) -> Episode:
+    """Run the closed loop with a physics plant: compiled controller and CPG ticks around its step."""
+    from . import _fastloop
+
+    plant = make_plant(sc)
+    dt = sc.control_period
+    n_warm = int(round(sc.warmup / dt))
+    K = int(round(sc.duration / dt))
+    rec = _recorders(K, ctl.F)
+    a = _compiled_args(sc, ctl)
+    names = ("fst", "fvec", "gst", "phase", "hold", "scal", "uu", "vv")
+    fst, fvec, gst, phase, hold, scal, uu, vv = (a[k] for k in names)
+    tips = fst[1]
+    Sbuf = np.zeros((1, 2, 1))
+    Wb = np.ascontiguousarray(a["W"][:, :, None])
+    control_tick, cpg_tick = _fastloop.control_tick, _fastloop.cpg_tick
+    geometry = ("geo", "bases", "frames", "framesT", "lo", "hi", "finger_neuron", "q_init")
+    consts = (sc.k_s, sc.k_w, *(a[k] for k in geometry))
+    cpg_consts = (a["cpg_par"], Wb, sc.physics_dt, sc.substeps, dt)
+    recs = (rec["u"], rec["y"], rec["S"], rec["omega_cmd"], rec["q"], rec["phase"], rec["tips"])
+    r_omega, r_angle, r_contact = rec["omega"], rec["angle"], rec["contact"]
+    r_fn, r_ft, r_slip, r_ok = rec["normal_force"], rec["tangential_force"], rec["slip"], rec["gfo_ok"]
+    t_ctl = t_plant = t_cpg = 0.0
+    clock = time.perf_counter
+    for n in range(n_warm + K):
+        c0 = clock()
+        control_tick(n * dt, fst, fvec, gst, phase, hold, scal, uu, *consts)
+        c1 = clock()
+        out = plant.step(tips, hold, float(scal[1]))
+        c2 = clock()
+        k = n - n_warm
+        cpg_tick(k, fst, gst, phase, scal, uu, vv, Sbuf, *cpg_consts, *recs)
+        c3 = clock()
+        t_ctl += c1 - c0
+        t_plant += c2 - c1
+        t_cpg += c3 - c2
+        if k >= 0:
+            r_omega[k] = out.omega
+            r_angle[k] = out.angle
+            r_contact[k] = out.contact
+            r_fn[k] = out.normal_force
+            r_ft[k] = out.tangential_force
+            r_slip[k] = out.slip
+            r_ok[k] = out.gfo_ok
+    t_rec = dt * np.arange(K, dtype=float) + dt
+    return Episode(sc, t_rec, wall_time=_wall_time(plant, t_ctl, t_plant, t_cpg), **rec)
+
+
+def _wall_time(plant: Any, t_ctl: float, t_plant: float, t_cpg: float) -> dict[str, float]:
+    """Seconds per part; a plant with ``timing`` (pymunk) also splits off GFO and physics."""
+    out = {"controller": t_ctl, "plant": t_plant, "cpg": t_cpg}
+    timing = getattr(plant, "timing", None)
+    if timing:
+        out.update({k: float(v) for k, v in timing.items()})
+        out["gfo_solves"] = float(getattr(plant, "gfo_solves", 0))
+    return out
+
+
 def run_episode(scenario: Scenario, fast: bool | None = None) -> Episode:
     """Simulate one episode (see module docstring).
 
@@ -263,19 +324,20 @@ def run_episode(scenario: Scenario, fast: bool | None = None) -> Episode:
     scenario : Scenario
         What to simulate.
     fast : bool, optional
-        Use the compiled closed loop of :mod:`sim2d._fastloop` (kinematic plant, per-group
-        feedback, numba installed). Default: whenever it applies. ``False`` runs the Python
-        controller, the reference.
+        Use the compiled controller of :mod:`sim2d._fastloop` (per-group feedback, numba
+        installed): the whole closed loop in one kernel for the kinematic plant, per-tick
+        kernels around ``plant.step`` for the pymunk plant. Default: whenever it applies.
+        ``False`` runs the Python controller, the reference.
     """
     sc = scenario
     ctl = Controller(sc)
-    applicable = sc.plant == "kinematic" and sc.feedback == "group" and _have_numba()
+    applicable = sc.feedback == "group" and _have_numba()
     if fast and not applicable:
         from .errors import ScenarioError
 
-        raise ScenarioError("fast", fast, "True only for the kinematic plant, feedback='group' and numba installed")
+        raise ScenarioError("fast", fast, "True only for feedback='group' with numba installed")
     if applicable and fast is not False:
-        return _run_fast(sc, ctl)
+        return _run_fast(sc, ctl) if sc.plant == "kinematic" else _run_compiled_controller(sc, ctl)
     plant = make_plant(sc)
     dt = sc.control_period
     n_warm = int(round(sc.warmup / dt))
@@ -334,4 +396,4 @@ def run_episode(scenario: Scenario, fast: bool | None = None) -> Episode:
             rec["slip"][k] = out.slip
             rec["gfo_ok"][k] = out.gfo_ok
     t_rec = dt * np.arange(K, dtype=float) + dt
-    return Episode(sc, t_rec, wall_time={"controller": t_ctl, "plant": t_plant, "cpg": t_cpg}, **rec)
+    return Episode(sc, t_rec, wall_time=_wall_time(plant, t_ctl, t_plant, t_cpg), **rec)
