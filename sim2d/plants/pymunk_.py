@@ -17,8 +17,9 @@ GFO: for the holding contacts, :mod:`graspopt` (reused Clarabel solver per conta
 linear contacts, minimum total normal force, ``f_min``/``f_max`` bounds) finds the forces that
 deliver the torque ``load_torque + bearing_friction * w_cmd``; the set-points are its normal
 forces times ``1 + GFO_MARGIN``. It is re-solved only when the holding set changes, the
-required torque changes by more than 2 % or a contact has moved by more than 0.05 rad since
-the last solve (the problem is invariant to a common rotation). An infeasible GFO (e.g. ``mu``
+required torque changes by more than 2 % or the contacts' angles *relative to each other* have
+changed by more than ``GFO_ANGLE_TOL`` since the last solve (the problem is invariant to a
+common rotation, so a grasp turning with the object is not re-solved). An infeasible GFO (e.g. ``mu``
 too low for the load) squeezes at ``f_max`` and is reported in ``gfo_ok``.
 
 Fingertips do not spin (infinite moment of inertia): a spinning disk would roll and pass no
@@ -35,6 +36,7 @@ same scenario gives bit-identical results. Contact forces come from the arbiters
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -54,6 +56,7 @@ F_MIN = 0.2  # N, pre-load of a holding finger
 F_MAX = 5.0  # N, largest normal force a finger applies
 F_SERVO = 2.0  # N, force limit of a free fingertip's servo
 PRESS_DEPTH = 0.003  # m, how far inside the surface a holding tip's control body runs
+GFO_ANGLE_TOL = 0.05  # rad, change of the contacts' relative angles that triggers a GFO re-solve
 ERROR_BIAS = pow(1.0 - 0.5, 60.0)  # pymunk joint error correction: half the error per 1/60 s
 
 
@@ -101,13 +104,17 @@ class PymunkPlant:
         self._solvers: dict[Any, Any] = {}
         self._tick_started = False
         self._out = PlantOutput(0.0, 0.0, np.zeros(F, bool), np.zeros(F), np.zeros(F), np.zeros(F))
-        self._prev_target: NDArray[np.float64] | None = None
+        self._prev_target: list[tuple[float, float]] | None = None
+        self._tip_pos: list[tuple[float, float]] = []
+        #: wall time [s] spent in the GFO and in Chipmunk's steps; GFO solves made
+        self.timing = {"gfo": 0.0, "physics": 0.0}
+        self.gfo_solves = 0
 
     def _make_tips(self, tips: NDArray[np.float64]) -> None:
         pm = self.pm
         for i in range(self.F):
             b = pm.Body(TIP_MASS, float("inf"))  # a fingertip does not spin: no rolling
-            x, y = self._tip_centre(tips[i])
+            x, y = self._tip_centre(float(tips[i, 0]), float(tips[i, 1]))
             b.position = (x, y)
             sh = pm.Circle(b, TIP_RADIUS)
             sh.friction = 1.0
@@ -122,16 +129,16 @@ class PymunkPlant:
             self.ctrl.append(cb)
             self.joints.append(j)
 
-    def _tip_centre(self, tip: NDArray[np.float64]) -> tuple[float, float]:
+    @staticmethod
+    def _tip_centre(x: float, y: float) -> tuple[float, float]:
         """Map the controller's contact point to the tip disk's centre (TIP_RADIUS further out)."""
-        x, y = float(tip[0]), float(tip[1])
         rr = math.hypot(x, y)
         if rr < 1e-12:
             return x, y
         return x + TIP_RADIUS * x / rr, y + TIP_RADIUS * y / rr
 
     # ------------------------------------------------------------------ GFO
-    def _gfo(self, holding: NDArray[np.bool_], omega_cmd: float) -> None:
+    def _gfo(self, holding: list[bool], omega_cmd: float, tip_pos: list[tuple[float, float]]) -> None:
         import graspopt as go
 
         sc = self.sc
@@ -142,19 +149,18 @@ class PymunkPlant:
             self._gfo_key = None
             return
         tau = sc.load_torque + sc.bearing_friction * max(omega_cmd, 0.0)
-        angs = []
-        for i in idx:
-            p = self.tips[i].position
-            angs.append(math.atan2(p.y, p.x))
-        key = (idx, tau, angs)
+        angs = [math.atan2(tip_pos[i][1], tip_pos[i][0]) for i in idx]
+        # the problem is invariant to a common rotation: compare the contacts' relative angles
+        rel = [math.remainder(a - angs[0], 2 * math.pi) for a in angs]
+        key = (idx, tau, rel)
         if self._gfo_key is not None:
-            k_idx, k_tau, k_ang = self._gfo_key
-            if (
-                k_idx == idx
-                and abs(tau - k_tau) <= 0.02 * max(abs(k_tau), 1e-6)
-                and max(abs(math.remainder(a - b, 2 * math.pi)) for a, b in zip(angs, k_ang)) < 0.05
-            ):
-                return
+            k_idx, k_tau, k_rel = self._gfo_key
+            if k_idx == idx and abs(tau - k_tau) <= 0.02 * max(abs(k_tau), 1e-6):
+                moved = 0.0
+                for a, b in zip(rel, k_rel):
+                    moved = max(moved, abs(a - b))
+                if moved < GFO_ANGLE_TOL:
+                    return
         r = sc.radius
         contacts = tuple(
             go.Contact(
@@ -173,6 +179,7 @@ class PymunkPlant:
         if solver is None:
             solver = self._solvers[problem.structure] = go.make_solver(problem, "clarabel")
         sol = solver.solve(problem)
+        self.gfo_solves += 1
         self.f_set[:] = 0.0
         if sol.ok:
             self.f_set[list(idx)] = np.maximum(F_MIN, sol.normal * (1.0 + GFO_MARGIN))
@@ -183,67 +190,153 @@ class PymunkPlant:
         self._gfo_key = key
 
     # ------------------------------------------------------------------ step
+    def _handles(self) -> None:
+        """Keep the Chipmunk handles of the bodies and joints for the per-tick calls (``step``).
+
+        These are pymunk's private cffi handles (``_body``, ``_constraint``, ``_space``); the
+        ``sim`` extra pins pymunk to the 7.x series they were checked with.
+        """
+        from pymunk import batch
+        from pymunk._chipmunk import lib
+
+        self._lib = lib
+        self._cp_space = self.space._space
+        self._cp_tips = [b._body for b in self.tips]
+        self._cp_ctrl = [b._body for b in self.ctrl]
+        self._cp_joints = [j._constraint for j in self.joints]
+        self._cp_obj = self.obj._body
+        fields = batch.ArbiterFields.BODY_A_ID | batch.ArbiterFields.BODY_B_ID | batch.ArbiterFields.TOTAL_IMPULSE
+        lay = batch.get_arbiter_layout(fields)
+        self._arb = (batch, fields, batch.Buffer(), lay.int_stride, lay.float_stride)
+        self._arb_cols = (
+            lay[batch.ArbiterFields.BODY_A_ID][0],
+            lay[batch.ArbiterFields.BODY_B_ID][0],
+            lay[batch.ArbiterFields.TOTAL_IMPULSE][0],
+        )
+        self._tip_of = {b.id: i for i, b in enumerate(self.tips)}
+        self._obj_id = self.obj.id
+
+    def _impulses(self) -> tuple[list[float], list[float]]:
+        """Total impulse of each tip's contacts with the object, tip as body A: (x, y) lists.
+
+        The last physics step's, [N s], with Chipmunk's sign for the arbiter's first body (the
+        force on the tip is minus this over dt). One batched call over the space's arbiters
+        (``pymunk.batch``) instead of a Python callback per arbiter.
+        """
+        batch, fields, buf, istride, fstride = self._arb
+        ca, cb, ci = self._arb_cols
+        buf.clear()
+        batch.get_space_arbiters(self.space, fields, buf)
+        jx = [0.0] * self.F
+        jy = [0.0] * self.F
+        ints = memoryview(buf.int_buf()).cast("P")
+        if not len(ints):
+            return jx, jy
+        flts = memoryview(buf.float_buf()).cast("d")
+        obj, tip_of = self._obj_id, self._tip_of
+        for k in range(len(ints) // istride):
+            a, b = ints[k * istride + ca], ints[k * istride + cb]
+            if b == obj and a in tip_of:
+                i, sg = tip_of[a], 1.0
+            elif a == obj and b in tip_of:
+                i, sg = tip_of[b], -1.0
+            else:
+                continue
+            jx[i] += sg * flts[k * fstride + ci]
+            jy[i] += sg * flts[k * fstride + ci + 1]
+        return jx, jy
+
     def step(self, tips: NDArray[np.float64], holding: NDArray[np.bool_], omega_cmd: float) -> PlantOutput:
-        """Advance ``substeps`` physics steps towards the controller's targets."""
+        """Advance ``substeps`` physics steps towards the controller's targets.
+
+        Per tick this costs a handful of direct Chipmunk calls (through pymunk's cffi handles,
+        bypassing the Python property layer, which cost more than the physics) and one
+        batched arbiter read; no Python runs per physics step.
+        """
         sc = self.sc
-        if not self.tips:
+        first = not self.tips
+        if first:
             self._make_tips(tips)
-        self._gfo(holding, omega_cmd)
+            self._handles()
+        lib = self._lib
+        F = self.F
+        hold = holding.tolist()
+        if first:
+            tip_pos = []
+            for cbody in self._cp_tips:
+                v = lib.cpBodyGetPosition(cbody)
+                tip_pos.append((v.x, v.y))
+        else:  # nothing moved since the end of the last tick
+            tip_pos = self._tip_pos
+        t0 = time.perf_counter()
+        self._gfo(hold, omega_cmd, tip_pos)
+        t1 = time.perf_counter()
+        f_set = self.f_set.tolist()
         dt, n = self.dt, self.n_sub
         tick = dt * n
-        targets = np.array([self._tip_centre(tips[i]) for i in range(self.F)])
+        targets = [self._tip_centre(x, y) for x, y in tips[:, :2].tolist()]
         prev = self._prev_target if self._prev_target is not None else targets
         self._prev_target = targets
-        obj = self.obj
-        angle0 = obj.angle
+        cp_obj = self._cp_obj
+        angle0 = lib.cpBodyGetAngle(cp_obj)
         r_press = sc.radius + TIP_RADIUS - PRESS_DEPTH
-        for i, (cb, j) in enumerate(zip(self.ctrl, self.joints)):
+        for i in range(F):
             # the control body moves from last tick's target to this one during the tick
-            p0, p1 = prev[i], targets[i]
-            if holding[i]:
-                a0, a1 = math.atan2(p0[1], p0[0]), math.atan2(p1[1], p1[0])
-                da = math.remainder(a1 - a0, 2 * math.pi)
-                cb.position = (r_press * math.cos(a0), r_press * math.sin(a0))
-                cb.velocity = (-r_press * math.sin(a0) * da / tick, r_press * math.cos(a0) * da / tick)
-                j.max_force = float(self.f_set[i])
+            (x0, y0), (x1, y1) = prev[i], targets[i]
+            cb, j = self._cp_ctrl[i], self._cp_joints[i]
+            if hold[i]:
+                a0 = math.atan2(y0, x0)
+                da = math.remainder(math.atan2(y1, x1) - a0, 2 * math.pi)
+                c, s_ = math.cos(a0), math.sin(a0)
+                lib.cpBodySetPosition(cb, (r_press * c, r_press * s_))
+                lib.cpBodySetVelocity(cb, (-r_press * s_ * da / tick, r_press * c * da / tick))
+                lib.cpConstraintSetMaxForce(j, f_set[i])
             else:
-                cb.position = (float(p0[0]), float(p0[1]))
-                cb.velocity = (float(p1[0] - p0[0]) / tick, float(p1[1] - p0[1]) / tick)
-                j.max_force = F_SERVO
-        space = self.space
-        for _ in range(n):
-            space.step(dt)
-        impulses = np.zeros((self.F, 2))
-        slip = np.zeros(self.F)
-        for i, b in enumerate(self.tips):
-            acc = [0.0, 0.0]
-
-            def grab(arb: Any, acc: list[float] = acc) -> None:
-                jv = arb.total_impulse
-                acc[0] += jv.x
-                acc[1] += jv.y
-
-            b.each_arbiter(grab)
-            impulses[i] = acc
+                lib.cpBodySetPosition(cb, (x0, y0))
+                lib.cpBodySetVelocity(cb, ((x1 - x0) / tick, (y1 - y0) / tick))
+                lib.cpConstraintSetMaxForce(j, F_SERVO)
+        if first:  # one public step: pymunk checks the new bodies and flushes its queues
+            self.space.step(dt)
+        space = self._cp_space
+        t2 = time.perf_counter()
+        for _ in range(1 if first else 0, n):
+            lib.cpSpaceStep(space, dt)  # the physics, called directly (nothing is added or removed)
+        t3 = time.perf_counter()
+        self.timing["gfo"] += t1 - t0
+        self.timing["physics"] += t3 - t2
+        jx, jy = self._impulses()
         out = self._out
-        out.angle = float(obj.angle)
-        out.omega = (obj.angle - angle0) / tick
-        w = obj.angular_velocity
-        for i, b in enumerate(self.tips):
-            px, py = b.position
+        angle = lib.cpBodyGetAngle(cp_obj)
+        out.angle = float(angle)
+        out.omega = (angle - angle0) / tick
+        w = lib.cpBodyGetAngularVelocity(cp_obj)
+        rs = sc.radius
+        rtouch = rs + TIP_RADIUS + 2e-4
+        fns, fts, touch, slips, pos = [], [], [], [], []
+        for i, cbody in enumerate(self._cp_tips):
+            p = lib.cpBodyGetPosition(cbody)
+            px, py = p.x, p.y
+            pos.append((px, py))
             rr = math.hypot(px, py)
             nx, ny = -px / rr, -py / rr
             # force on the tip from the object over the last physics step; the tip pushes back
-            fxo, fyo = -impulses[i, 0] / dt, -impulses[i, 1] / dt
-            out.normal_force[i] = fxo * nx + fyo * ny
+            fxo, fyo = -jx[i] / dt, -jy[i] / dt
+            fn = fxo * nx + fyo * ny
             tx, ty = -py / rr, px / rr  # counter-clockwise tangent
-            out.tangential_force[i] = fxo * tx + fyo * ty
-            touching = rr <= sc.radius + TIP_RADIUS + 2e-4 and out.normal_force[i] > 1e-3
-            out.contact[i] = touching
-            vx, vy = b.velocity
-            vt_tip = vx * tx + vy * ty  # counter-clockwise tangential speed of the tip centre
-            # a non-spinning tip's contact point moves with its centre: compare with the surface
-            slip[i] = abs(vt_tip - w * sc.radius) if touching else 0.0
-        out.slip[:] = slip
+            touching = rr <= rtouch and fn > 1e-3
+            fns.append(fn)
+            fts.append(fxo * tx + fyo * ty)
+            touch.append(touching)
+            if touching:
+                v = lib.cpBodyGetVelocity(cbody)
+                # a non-spinning tip's contact point moves with its centre: compare with the surface
+                slips.append(abs(v.x * tx + v.y * ty - w * rs))
+            else:
+                slips.append(0.0)
+        out.normal_force[:] = fns
+        out.tangential_force[:] = fts
+        out.contact[:] = touch
+        out.slip[:] = slips
         out.gfo_ok = self._gfo_ok
+        self._tip_pos = pos
         return out
