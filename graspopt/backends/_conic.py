@@ -204,11 +204,10 @@ def program(st: Structure) -> ConicProgram:
 def a_source(problem: GraspProblem) -> NDArray[np.float64]:
     """Numbers that fill ``A``: ``[G (row-major), mu, mu_t, 1/mu, 1/mu_t, 1]``."""
     cs = problem.contacts
-    mu = np.array([c.mu for c in cs])
-    mut = np.array([c.mu_t for c in cs])
-    with np.errstate(divide="ignore"):
-        imu = np.where(mu > 0, 1.0 / np.where(mu > 0, mu, 1.0), 0.0)
-        imut = np.where(mut > 0, 1.0 / np.where(mut > 0, mut, 1.0), 0.0)
+    mu = [c.mu for c in cs]
+    mut = [c.mu_t for c in cs]
+    imu = [1.0 / m if m > 0 else 0.0 for m in mu]
+    imut = [1.0 / m if m > 0 else 0.0 for m in mut]
     return np.concatenate([problem.grasp_matrix().ravel(), mu, mut, imu, imut, [1.0]])
 
 

@@ -8,9 +8,11 @@ and the small KKT system ``[P + d, A'; A, -(H + d)]`` factorised by a sparse LDL
 pattern and elimination order are fixed per structure (:mod:`._ipm_symbolic`), with static
 and dynamic regularisation and iterative refinement against the unregularised matrix.
 
-The batch is cut into chunks of ``L`` problems ("lanes"); a chunk iterates in lock-step with
-the lane index innermost in every array (shape ``(dim, L)``) and every loop, so the sparse
-factorisation's index work is shared by the lanes and the arithmetic vectorises (SIMD).
+``L`` problems ("lanes") iterate in lock-step with the lane index innermost in every array
+(shape ``(dim, L)``) and every loop, so the sparse factorisation's index work is shared by the
+lanes and the arithmetic vectorises (SIMD). ``L`` is the length of the tuple ``tag`` every
+function takes first: a tuple's length is part of its numba type, so each lane count is
+compiled separately with constant trip counts (``L = 1`` runs 1.6x faster than a run-time 1).
 A lane that has converged is frozen (its iterate no longer changes) while the others go on;
 lanes never mix, so a lane's numerical trouble cannot spoil another's answer. Work arrays
 are allocated once per batch. All functions take plain arrays (numba-friendly);
@@ -70,13 +72,13 @@ N_INFO = 5
 
 
 @_jit
-def ldl_factor(nk, Kp, Ki, Kx, Lp, Li, rp_ptr, rp_i, rp_pos, sign, Lx, D, Y, d, yi, eps, delta, dyn, w1, w2, fwd):  # noqa: D103
+def ldl_factor(tag, nk, Kp, Ki, Kx, Lp, Li, rp_ptr, rp_i, rp_pos, sign, Lx, D, Y, d, yi, eps, delta, dyn, w1, w2, fwd):  # noqa: D103
     """LDL' of every lane's Kx; dyn[lane] = a pivot needed dynamic regularisation.
 
     With ``fwd``, the forward substitution L w = w of two right-hand sides (given in
     elimination order in ``w1``, ``w2``) is done on the fly, while each row of L is at hand.
     """
-    L = Kx.shape[1]
+    L = len(tag)
     for lane in range(L):
         dyn[lane] = False
     for k in range(nk):
@@ -120,9 +122,9 @@ def ldl_factor(nk, Kp, Ki, Kx, Lp, Li, rp_ptr, rp_i, rp_pos, sign, Lx, D, Y, d, 
 
 
 @_jit
-def ldl_back2(nk, Lp, Li, Lx, D, perm, w, out, w2, out2):  # noqa: D103
+def ldl_back2(tag, nk, Lp, Li, Lx, D, perm, w, out, w2, out2):  # noqa: D103
     """Finish two solves whose forward substitution was done by ``ldl_factor(fwd=True)``."""
-    L = w.shape[1]
+    L = len(tag)
     for j in range(nk):
         for lane in range(L):
             w[j, lane] /= D[j, lane]
@@ -142,8 +144,8 @@ def ldl_back2(nk, Lp, Li, Lx, D, perm, w, out, w2, out2):  # noqa: D103
 
 
 @_jit
-def ldl_solve(nk, Lp, Li, Lx, D, perm, rhs, out, w):  # noqa: D103
-    L = rhs.shape[1]
+def ldl_solve(tag, nk, Lp, Li, Lx, D, perm, rhs, out, w):  # noqa: D103
+    L = len(tag)
     for k in range(nk):
         for lane in range(L):
             w[k, lane] = rhs[perm[k], lane]
@@ -171,30 +173,9 @@ def ldl_solve(nk, Lp, Li, Lx, D, perm, rhs, out, w):  # noqa: D103
 
 
 @_jit
-def cone_margin(v, nz, nn, soc_start, soc_dim, out, tmp):  # noqa: D103
-    """Per lane, the smallest 'eigenvalue' of v (nonneg entries, SOC v0 - ||v1||)."""
-    L = v.shape[1]
-    for lane in range(L):
-        out[lane] = math.inf
-    for i in range(nz, nz + nn):
-        for lane in range(L):
-            out[lane] = min(out[lane], v[i, lane])
-    acc = tmp[0]
-    for c in range(soc_start.size):
-        r, dd = soc_start[c], soc_dim[c]
-        for lane in range(L):
-            acc[lane] = 0.0
-        for j in range(r + 1, r + dd):
-            for lane in range(L):
-                acc[lane] += v[j, lane] * v[j, lane]
-        for lane in range(L):
-            out[lane] = min(out[lane], v[r, lane] - math.sqrt(acc[lane]))
-
-
-@_jit
-def add_e(v, a, nz, nn, soc_start):  # noqa: D103
+def add_e(tag, v, a, nz, nn, soc_start):  # noqa: D103
     """V += a e per lane (e: identity of the cone product)."""
-    L = v.shape[1]
+    L = len(tag)
     for i in range(nz, nz + nn):
         for lane in range(L):
             v[i, lane] += a[lane]
@@ -205,9 +186,9 @@ def add_e(v, a, nz, nn, soc_start):  # noqa: D103
 
 
 @_jit
-def nt_scaling(s, z, nz, nn, soc_start, soc_dim, w, eta, lam, ok, tmp):  # noqa: D103
+def nt_scaling(tag, s, z, nz, nn, soc_start, soc_dim, w, eta, lam, ok, tmp):  # noqa: D103
     """Nesterov-Todd scaling: w (per row), eta (per SOC), lam = W z; ok[lane] = interior."""
-    L = s.shape[1]
+    L = len(tag)
     for lane in range(L):
         ok[lane] = True
     for i in range(nz, nz + nn):
@@ -247,13 +228,13 @@ def nt_scaling(s, z, nz, nn, soc_start, soc_dim, w, eta, lam, ok, tmp):  # noqa:
         for j in range(r + 1, r + dd):
             for lane in range(L):
                 w[j, lane] = (s[j, lane] / ssc[lane] - z[j, lane] / zsc[lane]) / nzz[lane]
-    apply_w(z, lam, nz, nn, soc_start, soc_dim, w, eta, False, tmp)
+    apply_w(tag, z, lam, nz, nn, soc_start, soc_dim, w, eta, False, tmp)
 
 
 @_jit
-def apply_w(v, out, nz, nn, soc_start, soc_dim, w, eta, inverse, tmp):  # noqa: D103
+def apply_w(tag, v, out, nz, nn, soc_start, soc_dim, w, eta, inverse, tmp):  # noqa: D103
     """Out = W v (or W^-1 v) on the cone rows."""
-    L = v.shape[1]
+    L = len(tag)
     for i in range(nz, nz + nn):
         for lane in range(L):
             out[i, lane] = v[i, lane] / w[i, lane] if inverse else v[i, lane] * w[i, lane]
@@ -278,9 +259,9 @@ def apply_w(v, out, nz, nn, soc_start, soc_dim, w, eta, inverse, tmp):  # noqa: 
 
 
 @_jit
-def apply_h(v, out, nz, nn, soc_start, soc_dim, w, eta, tmp):  # noqa: D103
+def apply_h(tag, v, out, nz, nn, soc_start, soc_dim, w, eta, tmp):  # noqa: D103
     """Out = H v = W W v on the cone rows, 0 on the zero-cone rows."""
-    L = v.shape[1]
+    L = len(tag)
     for i in range(nz):
         for lane in range(L):
             out[i, lane] = 0.0
@@ -306,9 +287,9 @@ def apply_h(v, out, nz, nn, soc_start, soc_dim, w, eta, tmp):  # noqa: D103
 
 
 @_jit
-def circ(u, v, out, nz, nn, soc_start, soc_dim, tmp):  # noqa: D103
+def circ(tag, u, v, out, nz, nn, soc_start, soc_dim, tmp):  # noqa: D103
     """Jordan product out = u o v."""
-    L = u.shape[1]
+    L = len(tag)
     for i in range(nz, nz + nn):
         for lane in range(L):
             out[i, lane] = u[i, lane] * v[i, lane]
@@ -328,9 +309,9 @@ def circ(u, v, out, nz, nn, soc_start, soc_dim, tmp):  # noqa: D103
 
 
 @_jit
-def inv_circ(lam, v, out, nz, nn, soc_start, soc_dim, tmp):  # noqa: D103
+def inv_circ(tag, lam, v, out, nz, nn, soc_start, soc_dim, tmp):  # noqa: D103
     """Solve lam o out = v for out (Jordan product; out = lam^-1 v)."""
-    L = lam.shape[1]
+    L = len(tag)
     for i in range(nz, nz + nn):
         for lane in range(L):
             out[i, lane] = v[i, lane] / lam[i, lane]
@@ -354,9 +335,9 @@ def inv_circ(lam, v, out, nz, nn, soc_start, soc_dim, tmp):  # noqa: D103
 
 
 @_jit
-def step_to_boundary(u, du, nz, nn, soc_start, soc_dim, a, tmp):  # noqa: D103
+def step_to_boundary(tag, u, du, nz, nn, soc_start, soc_dim, a, tmp):  # noqa: D103
     """a[lane] = min(a[lane], largest step keeping u + a du in the cone product)."""
-    L = u.shape[1]
+    L = len(tag)
     for i in range(nz, nz + nn):
         for lane in range(L):
             if du[i, lane] < 0.0:
@@ -395,16 +376,16 @@ def step_to_boundary(u, du, nz, nn, soc_start, soc_dim, a, tmp):  # noqa: D103
 
 
 @_jit
-def fill_h(Kx, n, nz, nn, soc_start, soc_dim, w, eta, pos_diag, pos_soc, pos_soc_ptr, reg, ident):  # noqa: D103
-    """Write -(H + reg) into the row block of the KKT values (H = I in lanes with ``ident``)."""
-    L = Kx.shape[1]
+def fill_h(tag, Kx, n, nz, nn, soc_start, soc_dim, w, eta, pos_diag, pos_soc, pos_soc_ptr, reg):  # noqa: D103
+    """Write -(H + reg) into the row block of the KKT values."""
+    L = len(tag)
     for i in range(nz):
         for lane in range(L):
             Kx[pos_diag[n + i], lane] = -reg
     for i in range(nz, nz + nn):
         pd = pos_diag[n + i]
         for lane in range(L):
-            Kx[pd, lane] = -((1.0 if ident[lane] else w[i, lane] * w[i, lane]) + reg)
+            Kx[pd, lane] = -(w[i, lane] * w[i, lane] + reg)
     for c in range(soc_start.size):
         r, dd = soc_start[c], soc_dim[c]
         k = pos_soc_ptr[c]
@@ -412,32 +393,26 @@ def fill_h(Kx, n, nz, nn, soc_start, soc_dim, w, eta, pos_diag, pos_soc, pos_soc
             pd = pos_diag[n + r + i]
             jsg = -1.0 if i == 0 else 1.0
             for lane in range(L):
-                if ident[lane]:
-                    Kx[pd, lane] = -(1.0 + reg)
-                else:
-                    e2 = eta[c, lane] * eta[c, lane]
-                    Kx[pd, lane] = -(e2 * (2.0 * w[r + i, lane] * w[r + i, lane] + jsg) + reg)
+                e2 = eta[c, lane] * eta[c, lane]
+                Kx[pd, lane] = -(e2 * (2.0 * w[r + i, lane] * w[r + i, lane] + jsg) + reg)
             for j in range(i + 1, dd):
                 ps = pos_soc[k]
                 for lane in range(L):
-                    if ident[lane]:
-                        Kx[ps, lane] = 0.0
-                    else:
-                        Kx[ps, lane] = -eta[c, lane] * eta[c, lane] * 2.0 * w[r + i, lane] * w[r + j, lane]
+                    Kx[ps, lane] = -eta[c, lane] * eta[c, lane] * 2.0 * w[r + i, lane] * w[r + j, lane]
                 k += 1
 
 
 @_jit
-def kkt_mul(v, out, n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta, ident, tmp):  # noqa: D103
-    """Out = [P, A'; A, -H] v (unregularised; H = I in lanes with ``ident``)."""
-    L = v.shape[1]
+def kkt_mul(tag, v, out, n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta, tmp):  # noqa: D103
+    """Out = [P, A'; A, -H] v (unregularised)."""
+    L = len(tag)
     for j in range(n):
         for lane in range(L):
             out[j, lane] = pv[j, lane] * v[j, lane]
-    apply_h(v[n:], out[n:], nz, nn, soc_start, soc_dim, w, eta, tmp)
+    apply_h(tag, v[n:], out[n:], nz, nn, soc_start, soc_dim, w, eta, tmp)
     for r in range(n, n + m):
         for lane in range(L):
-            out[r, lane] = (0.0 if r < n + nz else -v[r, lane]) if ident[lane] else -out[r, lane]
+            out[r, lane] = -out[r, lane]
     for k in range(a_rows.size):
         r, c = n + a_rows[k], a_cols[k]
         for lane in range(L):
@@ -446,15 +421,15 @@ def kkt_mul(v, out, n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w,
 
 
 @_jit
-def refined_solve(pat, kkt, rhs, out, work, identity, ir, need):  # noqa: D103
+def refined_solve(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
     """Solve the factorised KKT system, then :func:`refine` the lanes with ``need``."""
     nk, Lp, Li, Lx, D, perm = pat
-    ldl_solve(nk, Lp, Li, Lx, D, perm, rhs, out, work[0])
-    refine(pat, kkt, rhs, out, work, identity, ir, need)
+    ldl_solve(tag, nk, Lp, Li, Lx, D, perm, rhs, out, work[0])
+    refine(tag, pat, kkt, rhs, out, work, ir, need)
 
 
 @_jit
-def refine(pat, kkt, rhs, out, work, identity, ir, need):  # noqa: D103
+def refine(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
     """Refine ``out`` against the unregularised matrix in the lanes with ``need``.
 
     The static regularisation alone perturbs a solve by about its size relative to the
@@ -465,7 +440,7 @@ def refine(pat, kkt, rhs, out, work, identity, ir, need):  # noqa: D103
     n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta = kkt
     wv, res, corr, kv, nres, prev, tol, tmp = work
     ir_rel, ir_abs, ir_max = ir
-    L = rhs.shape[1]
+    L = len(tag)
     anyneed = False
     for lane in range(L):
         anyneed = anyneed or need[lane]
@@ -478,7 +453,7 @@ def refine(pat, kkt, rhs, out, work, identity, ir, need):  # noqa: D103
         tol[lane] = ir_abs + ir_rel * t
         prev[lane] = math.inf if need[lane] else -1.0
     for _ in range(ir_max):
-        kkt_mul(out, kv, n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta, identity, tmp)
+        kkt_mul(tag, out, kv, n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta, tmp)
         for lane in range(L):
             nres[lane] = 0.0
         for k in range(nk):
@@ -496,7 +471,7 @@ def refine(pat, kkt, rhs, out, work, identity, ir, need):  # noqa: D103
                 more = True
         if not more:
             return
-        ldl_solve(nk, Lp, Li, Lx, D, perm, res, corr, wv)
+        ldl_solve(tag, nk, Lp, Li, Lx, D, perm, res, corr, wv)
         for k in range(nk):
             for lane in range(L):
                 if prev[lane] >= 0.0:
@@ -526,7 +501,7 @@ def _load(lane, bi, A_vals, B_vals, P_vals, av, bv, pv, normb, Kx, pos_a, pos_di
 
 @_jit
 def solve_batch(  # noqa: D103
-    lanes,
+    tag,
     dims,
     soc_start,
     soc_dim,
@@ -568,7 +543,7 @@ def solve_batch(  # noqa: D103
     nsoc = soc_start.size
     nnza = a_rows.size
     B = A_vals.shape[0]
-    L = max(1, min(lanes, B))
+    L = len(tag)  # lanes: a tuple's length is a compile-time constant
     # ---- work arrays (dim, L), allocated once
     Kx = np.zeros((Ki.size, L))
     Lx = np.zeros((max(Lp[nk], 1), L))
@@ -625,12 +600,10 @@ def solve_batch(  # noqa: D103
     qxv, bzv = np.zeros(L), np.zeros(L)
     normx, nrx, npx, naty = np.zeros(L), np.zeros(L), np.zeros(L), np.zeros(L)
     normz, norms, nrz, nas = np.zeros(L), np.zeros(L), np.zeros(L), np.zeros(L)
-    mg = np.zeros(L)
     sh = np.zeros(L)
     ok = np.zeros(L, np.bool_)
     dyn = np.zeros(L, np.bool_)
     need = np.zeros(L, np.bool_)
-    fresh = np.zeros(L, np.bool_)  # lane just loaded: this pass computes its initial point
     pending = np.zeros(L, np.int64)
     iters = np.zeros(L, np.int64)
     owner = np.full(L, -1, np.int64)  # problem held by each lane (-1: none)
@@ -651,8 +624,12 @@ def solve_batch(  # noqa: D103
     work = (wv, res, corr, kv, nres, prev, tolv, tmp)
     nxt = 0  # next problem to load
 
-    while True:
-        # ---------------- residuals and termination of the running lanes
+    # start of every problem: x = 0, s = z = e (the cones' identity), tau = kappa = 1: there the
+    # Nesterov-Todd scaling is the identity, so a new problem takes its first step in the pass
+    # that loads it (no separate initialisation solve; on the benchmark sets this start also
+    # needs about one iteration fewer than Clarabel's least-squares one)
+    def residuals() -> None:
+        """r_x, r_z, r_tau and the norms of every lane at its current iterate."""
         for lane in range(L):
             xpx[lane] = 0.0
         for j in range(n):
@@ -690,12 +667,17 @@ def solve_batch(  # noqa: D103
                 nrz[lane] = max(nrz[lane], abs(rz[r, lane]))
                 nas[lane] = max(nas[lane], abs(rz[r, lane] + bv[r, lane] * tau[lane]))
         for lane in range(L):
+            rtau[lane] = qxv[lane] + bzv[lane] + kappa[lane] + xpx[lane] / tau[lane]
+
+    while True:
+        # ---------------- residuals and termination of the running lanes
+        residuals()
+        for lane in range(L):
             bi = owner[lane]
             if bi < 0:
                 continue
             tl, kl = tau[lane], kappa[lane]
             qx, bz = qxv[lane], bzv[lane]
-            rtau[lane] = qx + bz + kl + xpx[lane] / tl
             pcost = (0.5 * xpx[lane] / tl + qx) / tl
             dcost = (-0.5 * xpx[lane] / tl - bz) / tl
             gap_abs = abs(pcost - dcost)
@@ -718,7 +700,7 @@ def solve_batch(  # noqa: D103
                     ia, irr, ktt = settings[S_RINF_ABS], settings[S_RINF_REL], settings[S_RKT]
                 solved = (
                     (gap_abs < ga or gap_rel < gr)
-                    and res_p < fe * max(1.0, normb[lane] + (normx[lane] + norms[lane]) / tl)
+                    and res_p < fe * max(1.0, normb[lane])
                     and res_d < fe * max(1.0, normq + (normx[lane] + normz[lane]) / tl)
                 )
                 if kt <= 1.0 and solved:
@@ -747,26 +729,58 @@ def solve_batch(  # noqa: D103
                 TAU[bi] = tl
                 KAPPA[bi] = kl
                 owner[lane] = -1
-        # ---------------- refill free lanes
+        # ---------------- refill free lanes with new problems (or warm starts)
         n_run = 0
+        loaded = False
         for lane in range(L):
             if owner[lane] < 0 and nxt < B:
-                owner[lane] = nxt
-                _load(lane, nxt, A_vals, B_vals, P_vals, av, bv, pv, normb, Kx, pos_a, pos_diag, reg)
-                fresh[lane] = True
+                bi = nxt
+                owner[lane] = bi
+                _load(lane, bi, A_vals, B_vals, P_vals, av, bv, pv, normb, Kx, pos_a, pos_diag, reg)
                 pending[lane] = -1
                 iters[lane] = 0
+                tau[lane] = 1.0
+                kappa[lane] = 1.0
+                for j in range(n):
+                    x[j, lane] = X0[bi, j] if warm[bi] else 0.0
+                for r in range(m):
+                    if warm[bi]:
+                        s[r, lane] = S0[bi, r] if r >= nz else 0.0
+                        z[r, lane] = Z0[bi, r]
+                    else:
+                        s[r, lane] = 0.0
+                        z[r, lane] = 0.0
+                for v in (s, z):
+                    if warm[bi]:  # the previous answer, pushed into the interior
+                        lift = 0.0
+                        for i in range(nz, nz + nn):
+                            lift = max(lift, shift - v[i, lane])
+                        for c in range(nsoc):
+                            r0, dd = soc_start[c], soc_dim[c]
+                            acc = 0.0
+                            for jj in range(r0 + 1, r0 + dd):
+                                acc += v[jj, lane] * v[jj, lane]
+                            lift = max(lift, shift - (v[r0, lane] - math.sqrt(acc)))
+                    else:
+                        lift = 1.0
+                    for i in range(nz, nz + nn):
+                        v[i, lane] += lift
+                    for c in range(nsoc):
+                        v[soc_start[c], lane] += lift
+                if warm[bi]:
+                    kappa[lane] = shift
                 nxt += 1
-            else:
-                fresh[lane] = False
+                loaded = True
             if owner[lane] >= 0:
                 n_run += 1
         if n_run == 0:
             break
+        if loaded:
+            residuals()
 
-        # ---------------- factorise (H = I in fresh lanes) and solve [P, A'; A, -H] v = [-q; b]
-        nt_scaling(s, z, nz, nn, soc_start, soc_dim, w, eta, lam, ok, tmp)
-        fill_h(Kx, n, nz, nn, soc_start, soc_dim, w, eta, pos_diag, pos_soc, pos_soc_ptr, reg, fresh)
+        # ---------------- factorise and solve [P, A'; A, -H] v = [-q; b] and the affine system
+        nt_scaling(tag, s, z, nz, nn, soc_start, soc_dim, w, eta, lam, ok, tmp)
+        fill_h(tag, Kx, n, nz, nn, soc_start, soc_dim, w, eta, pos_diag, pos_soc, pos_soc_ptr, reg)
         # two right-hand sides: [-q; b] (sol1) and the affine step's [-r_x; -r_z + s] (sol2),
         # forward-substituted during the factorisation (elimination order)
         for j in range(n):
@@ -782,59 +796,16 @@ def solve_batch(  # noqa: D103
             for lane in range(L):
                 wv[k, lane] = rhs[pk, lane]
                 corr[k, lane] = rhs2[pk, lane]
-        ldl_factor(nk, Kp, Ki, Kx, Lp, Li, rp_ptr, rp_i, rp_pos, sign, Lx, D, Y, dwork, yi, deps, ddelta, dyn,
+        ldl_factor(tag, nk, Kp, Ki, Kx, Lp, Li, rp_ptr, rp_i, rp_pos, sign, Lx, D, Y, dwork, yi, deps, ddelta, dyn,
                    wv, corr, True)  # fmt: skip
-        ldl_back2(nk, Lp, Li, Lx, D, perm, wv, sol1, corr, sol2)
+        ldl_back2(tag, nk, Lp, Li, Lx, D, perm, wv, sol1, corr, sol2)
         anyneed = False
         for lane in range(L):
             need[lane] = ir_mode == 1 or (ir_mode == 2 and dyn[lane])
             anyneed = anyneed or need[lane]
         if anyneed:  # refine the lanes that need it, starting from the answers above
-            refine(patf, kkt, rhs, sol1, work, fresh, ir, need)
-            refine(patf, kkt, rhs2, sol2, work, fresh, ir, need)
-
-        # ---------------- fresh lanes: initial point x, z from the solve, s = -z, shifted in
-        any_fresh = False
-        for lane in range(L):
-            any_fresh = any_fresh or fresh[lane]
-        if any_fresh:
-            for lane in range(L):
-                if fresh[lane]:
-                    tau[lane] = 1.0
-                    kappa[lane] = 1.0
-                    for j in range(n):
-                        x[j, lane] = sol1[j, lane]
-                    for r in range(m):
-                        z[r, lane] = sol1[n + r, lane]
-                        s[r, lane] = -sol1[n + r, lane] if r >= nz else 0.0
-            for v in (s, z):
-                cone_margin(v, nz, nn, soc_start, soc_dim, mg, tmp)
-                for lane in range(L):
-                    nv = 0.0
-                    for r in range(nz, m):
-                        nv = max(nv, abs(v[r, lane]))
-                    sh[lane] = 1.0 - mg[lane] if fresh[lane] and mg[lane] <= 1e-8 * max(nv, 1.0) else 0.0
-                add_e(v, sh, nz, nn, soc_start)
-            any_warm = False
-            for lane in range(L):
-                bi = owner[lane]
-                if fresh[lane] and warm[bi]:  # the previous answer, pushed into the interior
-                    any_warm = True
-                    for j in range(n):
-                        x[j, lane] = X0[bi, j]
-                    for r in range(m):
-                        s[r, lane] = S0[bi, r] if r >= nz else 0.0
-                        z[r, lane] = Z0[bi, r]
-                    kappa[lane] = shift
-            if any_warm:
-                for v in (s, z):
-                    cone_margin(v, nz, nn, soc_start, soc_dim, mg, tmp)
-                    for lane in range(L):
-                        bi = owner[lane]
-                        sh[lane] = shift - mg[lane] if fresh[lane] and warm[bi] and mg[lane] < shift else 0.0
-                    add_e(v, sh, nz, nn, soc_start)
-            if n_run == _count(fresh):
-                continue  # every running lane was just initialised
+            refine(tag, patf, kkt, rhs, sol1, work, ir, need)
+            refine(tag, patf, kkt, rhs2, sol2, work, ir, need)
 
         # ---------------- Newton step of the running lanes (predictor-corrector)
         # den = (q + 2 P xi)' x1 + b' z1 - kappa / tau - xi' P xi, xi = x / tau (< 0)
@@ -866,16 +837,16 @@ def solve_batch(  # noqa: D103
                 for lane in range(L):
                     dkap[lane] = tau[lane] * kappa[lane] + dtau_a[lane] * dkappa_a[lane] - sigma[lane] * mu[lane]
                     sh[lane] = -sigma[lane] * mu[lane]
-                apply_w(dsa, t1, nz, nn, soc_start, soc_dim, w, eta, True, tmp)
-                apply_w(dza, t2, nz, nn, soc_start, soc_dim, w, eta, False, tmp)
-                circ(t1, t2, t3, nz, nn, soc_start, soc_dim, tmp)
-                circ(lam, lam, t1, nz, nn, soc_start, soc_dim, tmp)
+                apply_w(tag, dsa, t1, nz, nn, soc_start, soc_dim, w, eta, True, tmp)
+                apply_w(tag, dza, t2, nz, nn, soc_start, soc_dim, w, eta, False, tmp)
+                circ(tag, t1, t2, t3, nz, nn, soc_start, soc_dim, tmp)
+                circ(tag, lam, lam, t1, nz, nn, soc_start, soc_dim, tmp)
                 for r in range(nz, m):
                     for lane in range(L):
                         t1[r, lane] += t3[r, lane]
-                add_e(t1, sh, nz, nn, soc_start)
-                inv_circ(lam, t1, t2, nz, nn, soc_start, soc_dim, tmp)
-                apply_w(t2, t3, nz, nn, soc_start, soc_dim, w, eta, False, tmp)
+                add_e(tag, t1, sh, nz, nn, soc_start)
+                inv_circ(tag, lam, t1, t2, nz, nn, soc_start, soc_dim, tmp)
+                apply_w(tag, t2, t3, nz, nn, soc_start, soc_dim, w, eta, False, tmp)
                 for r in range(nz):
                     for lane in range(L):
                         t3[r, lane] = 0.0
@@ -886,7 +857,7 @@ def solve_batch(  # noqa: D103
                 for r in range(m):
                     for lane in range(L):
                         rhs[n + r, lane] = -(1.0 - sigma[lane]) * rz[r, lane] + t3[r, lane]
-                refined_solve(patf, kkt, rhs, sol2, work, fresh, ir, need)
+                refined_solve(tag, patf, kkt, rhs, sol2, work, ir, need)
             for lane in range(L):
                 dtau[lane] = -(1.0 - sigma[lane]) * rtau[lane] + dkap[lane] / tau[lane]
             for j in range(n):
@@ -909,12 +880,12 @@ def solve_batch(  # noqa: D103
             for r in range(m):
                 for lane in range(L):
                     dz[r, lane] = sol2[n + r, lane] + dtau[lane] * sol1[n + r, lane]
-            apply_h(dz, ds, nz, nn, soc_start, soc_dim, w, eta, tmp)
+            apply_h(tag, dz, ds, nz, nn, soc_start, soc_dim, w, eta, tmp)
             for r in range(m):
                 for lane in range(L):
                     ds[r, lane] = -t3[r, lane] - ds[r, lane] if r >= nz else 0.0
-            step_to_boundary(s, ds, nz, nn, soc_start, soc_dim, alpha, tmp)
-            step_to_boundary(z, dz, nz, nn, soc_start, soc_dim, alpha, tmp)
+            step_to_boundary(tag, s, ds, nz, nn, soc_start, soc_dim, alpha, tmp)
+            step_to_boundary(tag, z, dz, nz, nn, soc_start, soc_dim, alpha, tmp)
             if phase == 0:
                 for lane in range(L):
                     sigma[lane] = (1.0 - alpha[lane]) ** 3
@@ -927,7 +898,7 @@ def solve_batch(  # noqa: D103
         for lane in range(L):
             a = min(1.0, frac * alpha[lane])
             good = ok[lane] and math.isfinite(dtau[lane]) and math.isfinite(dkappa[lane]) and math.isfinite(a)
-            if owner[lane] < 0 or fresh[lane]:
+            if owner[lane] < 0:
                 alpha[lane] = 0.0
             elif not good:
                 alpha[lane] = 0.0
@@ -950,11 +921,3 @@ def solve_batch(  # noqa: D103
             if alpha[lane] > 0.0:
                 tau[lane] += alpha[lane] * dtau[lane]
                 kappa[lane] += alpha[lane] * dkappa[lane]
-
-
-@_jit
-def _count(mask):
-    c = 0
-    for v in mask:
-        c += 1 if v else 0
-    return c

@@ -223,21 +223,13 @@ def solve_batch(
             out += mv(Rinv, rhs - mv(K, out))
         return out
 
-    # initial point
-    Hid = np.zeros((B, m, m))
-    Hid[:, np.arange(nz, m), np.arange(nz, m)] = 1.0
-    with np.errstate(all="ignore"):
-        fac = factor(Hid)
+    # start: x = 0, s = z = e (the cones' identity), tau = kappa = 1, as the compiled kernel
     rhs0 = np.concatenate([np.broadcast_to(-q, (B, n)), B_vals], axis=1)
-    v = solve(fac, rhs0)
-    x = v[:, :n].copy()
-    z = v[:, n:].copy()
-    s = -z.copy()
-    s[:, :nz] = 0.0
-    for u in (s, z):
-        mg = cones.margin(u)
-        nv = np.abs(u[:, nz:]).max(axis=1, initial=0.0)
-        cones.add_e(u, np.where(mg <= 1e-8 * np.maximum(nv, 1.0), 1.0 - mg, 0.0))
+    x = np.zeros((B, n))
+    s = np.zeros((B, m))
+    z = np.zeros((B, m))
+    cones.add_e(s, np.ones(B))
+    cones.add_e(z, np.ones(B))
     tau = np.ones(B)
     kappa = np.ones(B)
     if warm.any():
@@ -279,7 +271,7 @@ def solve_batch(
             open_ = active & (found < 0) & (final if level else True)
             solved = (
                 ((gap_abs < st[pre + "gap_abs"]) | (gap_rel < st[pre + "gap_rel"]))
-                & (res_p < st[pre + "feas"] * np.maximum(1.0, normb + (nx_ + ns_) / tau))
+                & (res_p < st[pre + "feas"] * np.maximum(1.0, normb))
                 & (res_d < st[pre + "feas"] * np.maximum(1.0, normq + (nx_ + nzz) / tau))
             )
             check_inf = ((kt > st[pre + "ktratio"]) | final) & (iters > 0)

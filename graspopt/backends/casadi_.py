@@ -56,6 +56,7 @@ RESTARTS = 3
 RETRIES: tuple[dict[str, Any], ...] = (
     {"mu_init": 1e-3},
     {"mu_strategy": "adaptive"},
+    {"mu_init": 1e-5},  # starts near the boundary: rescued 6-contact problems with contacts at their apex
     {"max_iter": 3000},
 )
 

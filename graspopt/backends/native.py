@@ -7,9 +7,13 @@ second-order cones with its small KKT system factorised directly. The algorithm 
 Clarabel's homogeneous embedding (so infeasible and unbounded problems are detected, with
 the equilibrium multipliers as the certificate, verified independently by
 :func:`~graspopt.solution.verify_certificate`), Nesterov-Todd scaling and Mehrotra's
-predictor-corrector; tolerances are Clarabel's defaults, except that max-margin problems use
-gap tolerances of 1e-10 (:data:`MAX_MARGIN_GAP_TOL`; at 1e-8 the margin was seen up to 4e-5
-short on degenerate two-contact problems, with Clarabel too).
+predictor-corrector; tolerances are Clarabel's defaults, with two differences: the primal
+residual is measured against ``max(1, ||b||)`` only (Clarabel adds ``||x||`` and ``||s||``;
+without its equilibration that let equilibrium residuals reach 1.3e-7 N on 8-contact
+problems), and max-margin problems use gap tolerances of 1e-10 (:data:`MAX_MARGIN_GAP_TOL`;
+at 1e-8 the margin was seen up to 4e-5 short on degenerate two-contact problems, with Clarabel
+too). Every problem starts from ``x = 0, s = z = e`` (where the scaling is the identity), so it
+takes its first step in the pass that loads it.
 
 What makes it fast:
 
@@ -93,6 +97,8 @@ DEFAULTS: dict[str, Any] = {
     "lanes": 64,
     "engine": "auto",
 }
+#: batches smaller than this run one problem at a time (the kernel compiled for one lane)
+SMALL_BATCH = 8
 #: gap tolerances used for ``MAX_MARGIN`` unless given (see ``NativeSolver``)
 MAX_MARGIN_GAP_TOL = 1e-10
 _CHOICES: dict[str, tuple[str, ...]] = {
@@ -106,7 +112,7 @@ _RANGES: dict[str, tuple[float, float]] = {
     "max_iter": (1, 10_000),
     "max_step_fraction": (0.5, 1.0),
     "iterative_refinement_max_iter": (0, 100),
-    "lanes": (1, 256),
+    "lanes": (1, 256),  # each distinct value compiles the kernel once more (about 20 s, cached)
 }
 
 
@@ -200,6 +206,7 @@ class NativeSolver(ReusableSolver):
         self.engine: str = engine
         self.options = opts
         self.pattern: KKTPattern = kkt_pattern(self.structure)
+        self._nx = self.structure.n_vars
         self._settings = np.array(
             [_IR_CODE[opts[k]] if k == "iterative_refinement" else float(opts[k]) for k in _SETTING_KEYS]
         )
@@ -289,8 +296,9 @@ class NativeSolver(ReusableSolver):
         if self.engine == "numba":
             from . import _ipm_kernel as kern
 
+            lanes = 1 if B < SMALL_BATCH else int(self.options["lanes"])
             kern.solve_batch(
-                int(self.options["lanes"]),
+                (0,) * lanes,
                 pat.dims, pat.soc_start, pat.soc_dim, pat.prog.rows, pat.prog.cols, pat.Kp, pat.Ki, pat.perm,
                 pat.sign, pat.pos_a, pat.pos_diag, pat.pos_soc, pat.pos_soc_ptr, pat.Lp, pat.Li, pat.rp_ptr,
                 pat.rp_i, pat.rp_pos, pat.prog.q, A_vals, b, p_diag, settings, warm, X0, S0, Z0, out_x, out_s,
@@ -322,7 +330,7 @@ class NativeSolver(ReusableSolver):
     def _solution(self, problem: GraspProblem, res: NativeResult, k: int, elapsed: float) -> Solution:
         code = int(res.status[k])
         tau = float(res.tau[k])
-        x = res.x[k, : self.structure.n_vars] / tau if code in (0, 5) and tau > 0 else None
+        x = res.x[k, : self._nx] / tau if code in (0, 5) and tau > 0 else None
         return interpret(
             self.name,
             problem,

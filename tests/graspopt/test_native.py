@@ -64,16 +64,24 @@ def test_batch_equals_one_by_one():
         w = GraspProblem(cs).grasp_matrix() @ interior_forces(rng, cs)
         load = -w[:3] if k % 15 else 100.0 * w[:3] / np.linalg.norm(w[:3])
         probs.append(GraspProblem(cs, f_ext=load, m_ext=-w[3:]))
-    solver = NativeSolver(probs[0], lanes=8)  # several chunks and lane refills
+    solver = NativeSolver(probs[0])  # 64 lanes: 75 problems need lane refills
     batch = solver.solve_batch(probs)
     assert {s.status for s in batch} == {Status.OPTIMAL, Status.INFEASIBLE}
     for p, b in zip(probs, batch, strict=True):
         one = NativeSolver(p).solve(p)
         assert b.status is one.status
         if b.ok:
-            # lanes never mix: the same arithmetic gives the same bits
-            np.testing.assert_array_equal(b.x, one.x)
-            assert b.iterations == one.iterations
+            # lanes never mix; the one-lane kernel is compiled separately (its rounding differs,
+            # and the minimum-normal-force optimum is not unique), so compare the optimum
+            assert _same_objective(b, one, 1e-8)
+            assert b.residuals.max <= 1e-7
+            assert abs(b.iterations - one.iterations) <= 1
+    # and a batch is independent of its neighbours: reversed order, the same bits
+    again = solver.solve_batch(probs[::-1])[::-1]
+    for b, c in zip(batch, again, strict=True):
+        assert b.status is c.status
+        if b.ok:
+            np.testing.assert_array_equal(b.x, c.x)
 
 
 def test_solve_many_groups_structures_in_order():
