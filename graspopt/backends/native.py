@@ -50,7 +50,7 @@ from ..errors import MissingExtraError, ParameterError
 from ..problem import GraspProblem, ObjectiveKind
 from ..solution import Solution
 from ._base import ReusableSolver, check_options
-from ._conic import a_source, b_source, batch_values
+from ._conic import assemble, batch_values
 from ._interpret import interpret
 from ._ipm_symbolic import KKTPattern, kkt_pattern
 
@@ -318,13 +318,9 @@ class NativeSolver(ReusableSolver):
         """Solve one problem; ``warm_start=True`` starts from this solver's previous answer."""
         self.check(problem)
         t0 = time.perf_counter()
-        prog = self.pattern.prog
-        A_vals = (prog.a_coef * a_source(problem)[prog.a_src])[None, :]
-        b = (prog.b_coef * b_source(problem)[prog.b_src])[None, :]
-        p_diag = np.zeros((1, prog.n))
-        p_diag[0, prog.p_idx] = np.where(prog.p_torsion, 2.0 * problem.objective.torsion_weight, 2.0)
+        data = assemble(problem)
         warm = self.last if warm_start and self.last is not None and self.last.x.shape[0] == 1 else None
-        res = self.solve_arrays(A_vals, b, p_diag, warm)
+        res = self.solve_arrays(data.vals[None, :], data.b[None, :], data.p_diag[None, :], warm)
         return self._solution(problem, res, 0, time.perf_counter() - t0)
 
     def _solution(self, problem: GraspProblem, res: NativeResult, k: int, elapsed: float) -> Solution:

@@ -232,3 +232,16 @@ def test_max_iter_reported_not_hidden():
     sol = go.solve(p, backend="native", max_iter=2)
     assert sol.status is Status.NUMERICAL_FAILURE
     assert "MaxIterations" in sol.raw_status
+
+
+def test_settings_layout_is_shared_by_both_engines():
+    from graspopt.backends import _ipm_numpy
+
+    keys = native._SETTING_KEYS
+    assert len(keys) == len(_ipm_numpy._KEYS)
+    assert keys[-1] == "iterative_refinement" and _ipm_numpy._KEYS[-1] == "ir_mode"
+    if native.numba_available():
+        from graspopt.backends import _ipm_kernel
+
+        assert len(keys) == _ipm_kernel.N_SETTINGS
+        assert keys.index("warm_start_shift") == _ipm_kernel.S_WARM_SHIFT
