@@ -42,7 +42,7 @@ def main() -> None:
             ep = run_episode(base.with_(plant=plant), fast=fast)
             el = time.perf_counter() - t0
             if best is None or el < best[0]:
-                best = (el, ep.wall_time)
+                best = (el, {**ep.wall_time, **ep.counts})
         rows.append((label, *best))
     print(
         f"# Sandbox benchmark ({date.today()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used)\n"

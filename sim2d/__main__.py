@@ -44,7 +44,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for k, v in m.as_dict().items():
         print(f"  {k:20s} {v:.4g}" if isinstance(v, float) else f"  {k:20s} {v}")
     split = ", ".join(f"{k} {v:.3f}" for k, v in ep.wall_time.items())
-    print(f"  wall time            {sum(ep.wall_time.values()):.3f} s ({split})")
+    counts = "".join(f", {k} {v}" for k, v in ep.counts.items())
+    print(f"  wall time            {ep.loop_time():.3f} s ({split}{counts})")
     if args.fig9:
         from .render import plot_fig9
 

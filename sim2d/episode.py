@@ -90,7 +90,11 @@ class Episode:
     gfo_ok : ndarray of bool, shape (K,)
         Grasp force optimisation feasible.
     wall_time : dict
-        Seconds spent in ``controller``, ``plant`` and ``cpg``.
+        Seconds spent in ``controller``, ``plant`` and ``cpg`` (:meth:`loop_time` is their
+        sum); further keys break a part down: ``compiled loop`` (the kinematic kernel, counted
+        as controller), ``gfo`` and ``physics`` (pymunk plant, parts of ``plant``).
+    counts : dict
+        Event counts, e.g. ``gfo_solves`` (grasp force optimisations actually solved).
     """
 
     scenario: Scenario
@@ -110,6 +114,11 @@ class Episode:
     slip: NDArray[np.float64]
     gfo_ok: NDArray[np.bool_]
     wall_time: dict[str, float] = field(default_factory=dict)
+    counts: dict[str, int] = field(default_factory=dict)
+
+    def loop_time(self) -> float:
+        """Wall time of the closed loop [s]: controller + plant + CPG."""
+        return sum(self.wall_time.get(k, 0.0) for k in ("controller", "plant", "cpg"))
 
     def metrics(self, skip_cycles: int = 0) -> EpisodeMetrics:
         """Paper figures on the recorded cycles (drop ``skip_cycles`` more at the start)."""
@@ -254,6 +263,7 @@ def _run_fast(sc: Scenario, ctl: Controller) -> Episode:
         sc,
         t_rec,
         wall_time={"controller": el, "plant": 0.0, "cpg": 0.0, "compiled loop": el},
+        counts={},
         **rec,
     )
 
@@ -303,17 +313,19 @@ def _run_compiled_controller(sc: Scenario, ctl: Controller) -> Episode:
             r_slip[k] = out.slip
             r_ok[k] = out.gfo_ok
     t_rec = dt * np.arange(K, dtype=float) + dt
-    return Episode(sc, t_rec, wall_time=_wall_time(plant, t_ctl, t_plant, t_cpg), **rec)
+    return Episode(sc, t_rec, wall_time=_wall_time(plant, t_ctl, t_plant, t_cpg), counts=_counts(plant), **rec)
 
 
 def _wall_time(plant: Any, t_ctl: float, t_plant: float, t_cpg: float) -> dict[str, float]:
     """Seconds per part; a plant with ``timing`` (pymunk) also splits off GFO and physics."""
     out = {"controller": t_ctl, "plant": t_plant, "cpg": t_cpg}
-    timing = getattr(plant, "timing", None)
-    if timing:
-        out.update({k: float(v) for k, v in timing.items()})
-        out["gfo_solves"] = float(getattr(plant, "gfo_solves", 0))
+    out.update({k: float(v) for k, v in getattr(plant, "timing", {}).items()})
     return out
+
+
+def _counts(plant: Any) -> dict[str, int]:
+    """Event counts of a plant (``gfo_solves`` for pymunk)."""
+    return {"gfo_solves": int(plant.gfo_solves)} if hasattr(plant, "gfo_solves") else {}
 
 
 def run_episode(scenario: Scenario, fast: bool | None = None) -> Episode:
@@ -396,4 +408,4 @@ def run_episode(scenario: Scenario, fast: bool | None = None) -> Episode:
             rec["slip"][k] = out.slip
             rec["gfo_ok"][k] = out.gfo_ok
     t_rec = dt * np.arange(K, dtype=float) + dt
-    return Episode(sc, t_rec, wall_time=_wall_time(plant, t_ctl, t_plant, t_cpg), **rec)
+    return Episode(sc, t_rec, wall_time=_wall_time(plant, t_ctl, t_plant, t_cpg), counts=_counts(plant), **rec)

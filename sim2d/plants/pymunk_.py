@@ -17,7 +17,8 @@ GFO: for the holding contacts, :mod:`graspopt` (reused Clarabel solver per conta
 linear contacts, minimum total normal force, ``f_min``/``f_max`` bounds) finds the forces that
 deliver the torque ``load_torque + bearing_friction * w_cmd``; the set-points are its normal
 forces times ``1 + GFO_MARGIN``. It is re-solved only when the holding set changes, the
-required torque changes by more than 2 % or the contacts' angles *relative to each other* have
+required torque changes by more than 2 % (of itself, or of the torque the fingers' pre-load
+``F_MIN`` alone carries, whichever is larger) or the contacts' angles *relative to each other* have
 changed by more than ``GFO_ANGLE_TOL`` since the last solve (the problem is invariant to a
 common rotation, so a grasp turning with the object is not re-solved). An infeasible GFO (e.g. ``mu``
 too low for the load) squeezes at ``f_max`` and is reported in ``gfo_ok``.
@@ -108,6 +109,9 @@ class PymunkPlant:
         self._tip_pos: list[tuple[float, float]] = []
         #: wall time [s] spent in the GFO and in Chipmunk's steps; GFO solves made
         self.timing = {"gfo": 0.0, "physics": 0.0}
+        # torque the pre-load alone carries per holding finger: changes of the required torque
+        # far below it leave the GFO at its lower bounds and are not re-solved
+        self._tau_floor = F_MIN * sc.mu * sc.radius
         self.gfo_solves = 0
 
     def _make_tips(self, tips: NDArray[np.float64]) -> None:
@@ -155,7 +159,7 @@ class PymunkPlant:
         key = (idx, tau, rel)
         if self._gfo_key is not None:
             k_idx, k_tau, k_rel = self._gfo_key
-            if k_idx == idx and abs(tau - k_tau) <= 0.02 * max(abs(k_tau), 1e-6):
+            if k_idx == idx and abs(tau - k_tau) <= 0.02 * max(abs(k_tau), self._tau_floor * len(idx)):
                 moved = 0.0
                 for a, b in zip(rel, k_rel):
                     moved = max(moved, abs(a - b))
