@@ -145,6 +145,16 @@ def batched_section(batch: int, seed: int) -> list[str]:
     t0 = time.perf_counter()
     many = go.solve_many(probs, backend="native")
     t_many = time.perf_counter() - t0
+    # the other loop order (batch outside: one problem at a time through the one-lane kernel)
+    # and the numpy engine (used without numba), on smaller batches
+    outer = go.make_solver(probs[0], "native", lanes=1)
+    k_outer = min(batch, 2000)
+    outer_arrays = tuple(a[:k_outer] for a in arrays)
+    outer.solve_arrays(*(a[:8] for a in arrays))
+    t_outer = min(outer.solve_arrays(*outer_arrays).seconds for _ in range(2))
+    numpy_engine = go.make_solver(probs[0], "native", engine="numpy")
+    k_np = min(batch, 1000)
+    t_np = numpy_engine.solve_arrays(*(a[:k_np] for a in arrays)).seconds
     # one-by-one paths, best of 3 interleaved rounds (the machine is noisy; the same for all)
     k1 = min(batch, 500)
     solvers = {
@@ -185,7 +195,9 @@ def batched_section(batch: int, seed: int) -> list[str]:
     def row(label: str, rate: float) -> None:
         lines.append(f"| {label} | {rate:,.0f} | {1e6 / rate:.1f} | {rate / clar:.1f}x |")
 
-    row("native batched: kernel on arrays", _rate(t_kernel, batch))
+    row("native batched: kernel on arrays (64 lanes, batch inside)", _rate(t_kernel, batch))
+    row(f"native batched: kernel on arrays (1 lane, batch outside; B = {k_outer})", _rate(t_outer, k_outer))
+    row(f"native batched: numpy engine (no numba; B = {k_np})", _rate(t_np, k_np))
     row("native batched: arrays + kernel", _rate(t_kernel + t_arrays, batch))
     row("native batched: `solve_many` (problems -> Solutions)", _rate(t_many, batch))
     for name, label in (
