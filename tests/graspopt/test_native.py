@@ -245,3 +245,21 @@ def test_settings_layout_is_shared_by_both_engines():
 
         assert len(keys) == _ipm_kernel.N_SETTINGS
         assert keys.index("warm_start_shift") == _ipm_kernel.S_WARM_SHIFT
+
+
+def test_batch_with_free_fingers_and_offsets_matches_single():
+    # the batched gather takes the wrench from f_ext, r_ext, m_ext and the free fingers
+    rng = np.random.default_rng(8)
+    base = random_feasible(rng, 3, "soft_linear")
+    probs = []
+    for k in range(12):
+        free = (go.FreeContact(rng.normal(size=3) * 0.02, rng.normal(size=3) * 0.1),) if k % 2 else ()
+        probs.append(
+            GraspProblem(base.contacts, free=free, f_ext=base.f_ext, r_ext=rng.normal(size=3) * 0.01, m_ext=base.m_ext)
+        )
+    batch = NativeSolver(base).solve_batch(probs)
+    for p, b in zip(probs, batch, strict=True):
+        ref = go.solve(p, backend="clarabel")
+        assert b.status is ref.status
+        if ref.ok:
+            assert _same_objective(b, ref)
