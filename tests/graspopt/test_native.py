@@ -248,18 +248,19 @@ def test_settings_layout_is_shared_by_both_engines():
 
 
 def test_batch_with_free_fingers_and_offsets_matches_single():
-    # the batched gather takes the wrench from f_ext, r_ext, m_ext and the free fingers
+    # the batched gather takes the wrench from f_ext, r_ext, m_ext (vectorised) or, when any
+    # problem has free fingers, from each problem
     rng = np.random.default_rng(8)
     base = random_feasible(rng, 3, "soft_linear")
-    probs = []
-    for k in range(12):
-        free = (go.FreeContact(rng.normal(size=3) * 0.02, rng.normal(size=3) * 0.1),) if k % 2 else ()
-        probs.append(
-            GraspProblem(base.contacts, free=free, f_ext=base.f_ext, r_ext=rng.normal(size=3) * 0.01, m_ext=base.m_ext)
-        )
-    batch = NativeSolver(base).solve_batch(probs)
-    for p, b in zip(probs, batch, strict=True):
-        ref = go.solve(p, backend="clarabel")
-        assert b.status is ref.status
-        if ref.ok:
-            assert _same_objective(b, ref)
+    for with_free in (False, True):
+        probs = []
+        for k in range(12):
+            free = (go.FreeContact(rng.normal(size=3) * 0.02, rng.normal(size=3) * 0.1),) if with_free and k % 2 else ()
+            r_ext = rng.normal(size=3) * 0.01
+            probs.append(GraspProblem(base.contacts, free=free, f_ext=base.f_ext, r_ext=r_ext, m_ext=base.m_ext))
+        batch = NativeSolver(base).solve_batch(probs)
+        for p, b in zip(probs, batch, strict=True):
+            ref = go.solve(p, backend="clarabel")
+            assert b.status is ref.status
+            if ref.ok:
+                assert _same_objective(b, ref)
