@@ -255,8 +255,9 @@ class NativeSolver(ReusableSolver):
             X0, S0, Z0 = warm_start.x / t, warm_start.s / t, warm_start.z / t
         t0 = time.perf_counter()
         out = self._run(self._settings, A_vals, b, p_diag, warm, X0, S0, Z0)
-        # second chance for answers that are not clean: refine every solve against the
-        # unregularised KKT matrix, with Clarabel's smaller static regularisation
+        # second chance for answers that are not clean: a cold start (a warm start too close to
+        # the boundary can stall), every solve refined against the unregularised KKT matrix,
+        # Clarabel's smaller static regularisation
         redo = np.flatnonzero(out[5] > 2)
         if redo.size and self.options["iterative_refinement"] != "always":
             st = self._settings.copy()
@@ -265,7 +266,8 @@ class NativeSolver(ReusableSolver):
                 10.0, st[_SETTING_KEYS.index("iterative_refinement_max_iter")]
             )
             st[_SETTING_KEYS.index("static_regularization_constant")] = 1e-8
-            again = self._run(st, A_vals[redo], b[redo], p_diag[redo], warm[redo], X0[redo], S0[redo], Z0[redo])
+            cold = np.zeros(redo.size, np.bool_)
+            again = self._run(st, A_vals[redo], b[redo], p_diag[redo], cold, X0[redo], S0[redo], Z0[redo])
             better = np.isin(again[5], (0, 1, 2)) | (again[5] == out[5][redo])
             for arr, new in zip(out, again, strict=True):
                 arr[redo[better]] = new[better]

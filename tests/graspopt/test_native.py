@@ -264,3 +264,16 @@ def test_batch_with_free_fingers_and_offsets_matches_single():
             assert b.status is ref.status
             if ref.ok:
                 assert _same_objective(b, ref)
+
+
+def test_stalled_warm_start_falls_back_to_a_cold_start():
+    # a warm start pushed only 1e-4 into the cones stalls on this problem (insufficient
+    # progress); the retry starts cold and must return the optimum
+    rng = np.random.default_rng(3)
+    for _ in range(2 * 40 + 13):  # the 93rd problem of this generator
+        p = random_feasible(rng, 4, "soft_elliptic")
+    moved = GraspProblem(p.contacts, f_ext=1.02 * p.f_ext, m_ext=0.98 * p.m_ext)
+    solver = NativeSolver(p, warm_start_shift=1e-4)
+    solver.solve(p)
+    warm = solver.solve(moved, warm_start=True)
+    assert warm.ok and _same_objective(warm, go.solve(moved, backend="clarabel"))
