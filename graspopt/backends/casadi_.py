@@ -41,13 +41,13 @@ from ..errors import ParameterError
 from ..problem import GraspProblem, ObjectiveKind, Structure
 from ..solution import Solution, Status, dual_cone_coefficients, residuals, verify_certificate
 from ._base import ReusableSolver, check_options
+from ._interpret import ACCEPT_TOL
 
 __all__ = ["CasadiSolver"]
 
 _DEFAULTS: dict[str, Any] = {"tol": 1e-10, "constr_viol_tol": 1e-12, "max_iter": 500}
 #: a contact with ``f_n - t`` below this [N] after the first solve is taken to sit at its apex
 APEX_TOL = 1e-4
-ACCEPT_TOL = 1e-6
 #: residual (relative to 1 + ||w||) the polished solution may not exceed
 POLISH_TOL = 1e-9
 #: restarts allowed when IPOPT stops at a non-optimal apex point (see ``_spurious_apex``)

@@ -27,10 +27,10 @@ from ..contact import ContactModel
 from ..problem import GraspProblem, ObjectiveKind, Structure
 from ..solution import Solution, Status, verify_certificate
 from ._base import ReusableSolver
+from ._interpret import ACCEPT_TOL
 
 __all__ = ["CvxpySolver"]
 
-ACCEPT_TOL = 1e-6
 #: passed to Clarabel through cvxpy unless overridden: with cvxpy's defaults the max-margin
 #: objective was seen 3e-5 (relative) short of the optimum on random 3-contact problems
 DEFAULT_CLARABEL: dict[str, Any] = {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9}
