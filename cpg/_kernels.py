@@ -46,10 +46,14 @@ def _tune_vector_width() -> None:
 
 _tune_vector_width()
 
+# Only FMA contraction is allowed: with "reassoc" (and the flags that come with it) a kernel
+# inlined into a caller compiled without fastmath gave different bits when freshly compiled than
+# when loaded from numba's cache (up to 3e-15 in 28-66 % of an episode's ticks). Contraction
+# alone is deterministic and the fastest choice measured (4.5e8 vs 4.1e8 network-steps/s).
 _opts: dict[str, Any] = {
     "nogil": True,
     "cache": True,
-    "fastmath": {"nsz", "arcp", "contract", "afn", "reassoc"},
+    "fastmath": {"contract"},
 }
 
 #: Networks integrated together through all time steps (keeps the working set in L1).

@@ -1,0 +1,47 @@
+"""Run a fixed set of compiled computations and print one SHA-256 per result (used by a test).
+
+Run as a script in a subprocess; the test runs it twice with one fresh NUMBA_CACHE_DIR (the
+first process compiles every kernel, the second loads them from the cache) and compares.
+"""
+
+import hashlib
+import sys
+
+import numpy as np
+
+
+def digest(*arrays: np.ndarray) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
+
+
+def main() -> None:
+    import cpg
+    import graspopt as go
+    from sim2d import default_scenario, run_episode
+
+    out = {}
+    ep = run_episode(default_scenario(diameter=0.075, duration=8.0, warmup=2.0))
+    out["kinematic"] = digest(ep.u, ep.y, ep.S, ep.omega, ep.angle, ep.q, ep.tips, ep.phase)
+    net = cpg.mutual_inhibition()
+    S = np.random.default_rng(0).uniform(0, 1, (300, 2))
+    tr = cpg.simulate(cpg.NetworkBatch.repeat(net, 300), 3.0, 1e-3, S=S, record_every=0)
+    out["cpg_batch"] = digest(tr.final.u, tr.final.v)
+    ph = run_episode(default_scenario(diameter=0.05, plant="pymunk", load_torque=0.002, duration=3.0, warmup=1.0))
+    out["pymunk"] = digest(ph.u, ph.S, ph.omega, ph.angle, ph.normal_force, ph.tangential_force)
+    c = [
+        go.Contact([0.025, 0, 0], [-1, 0, 0], mu=0.5, model="soft_elliptic", mu_t=0.002),
+        go.Contact([-0.025, 0, 0], [1, 0, 0], mu=0.5, model="soft_elliptic", mu_t=0.002),
+        go.Contact([0, 0.025, 0], [0, -1, 0], mu=0.5, model="soft_elliptic", mu_t=0.002),
+    ]
+    sol = go.solve(go.GraspProblem(c, f_ext=[0, 0, -1.0], m_ext=[0, 0, 0.002]), backend="native")
+    out["native"] = digest(sol.forces, np.asarray(sol.torsions, float))
+    for k, v in out.items():
+        print(k, v)
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
