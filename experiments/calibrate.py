@@ -38,7 +38,7 @@ from scipy.optimize import differential_evolution, minimize
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # reproduce_paper's claim checks
 
 from graspopt.hand import DEFAULT_GEOMETRY, contact_targets, ik_closed_form
-from sim2d import Scenario, run_episode
+from sim2d import Scenario, SimError, run_episode
 
 ROOT = Path(__file__).resolve().parent.parent
 TARGETS = {  # SPEC 6: cycle, contact, non-contact [s], rotation per cycle [rad]
@@ -90,14 +90,15 @@ def figures(x: np.ndarray) -> dict[float, tuple[float, float, float, float]] | N
     Also records the qualitative-claim penalty of ``x`` (:func:`claims`).
     """
     hand = hand_of(x)
-    for D in TARGETS:
-        if not ik_closed_form(hand, contact_targets(hand, D, 0.0)).ok.all():
-            return None
+    try:  # a Scenario refuses a cylinder its hand cannot grasp
+        scenarios = {D: scenario(x, D) for D in TARGETS}
+    except SimError:
+        return None
     out = {}
     peaks = {}
     eps = {}
     for D in TARGETS:
-        ep = eps[D] = run_episode(scenario(x, D))
+        ep = eps[D] = run_episode(scenarios[D])
         m = ep.metrics()
         out[D] = (m.cycle, m.contact_period, m.non_contact_period, m.rotation_per_cycle)
         peaks[D] = float(ep.q[:, :, 0].max())  # every finger

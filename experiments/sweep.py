@@ -6,12 +6,20 @@ Grid: any scenario field (plus ``diameter_mm``), from a TOML file ``[grid]`` tab
 work starts (an unknown field or a bad value is rejected with the field's name).
 
 Execution: chunks of ``--chunk`` points are the unit of work, run by a local process pool
-(default, ``--workers``), by a dask.distributed cluster (``--scheduler ADDRESS``) or by a
-LocalCluster started on the spot (``--cluster local``). Each finished chunk is written to
-``OUT/part-<first point>.parquet`` atomically (temporary file, then rename), so an interrupted
-run (even ``kill -9``) leaves only whole chunks; ``--resume`` skips the points already on disk
-and the final table is identical to an uninterrupted run (no duplicates; episodes are
-deterministic, rows are keyed by point id). :func:`load_table` reads a sweep back.
+(default, ``--workers``), by a dask.distributed cluster (``--scheduler ADDRESS``, reached within
+``--scheduler-timeout`` seconds) or by a LocalCluster started on the spot (``--cluster local``).
+Each finished chunk is written to ``OUT/part-<first point>.parquet`` atomically (temporary file,
+then rename), so an interrupted run (even ``kill -9``) leaves only whole chunks.
+
+Resuming proves it continues the same sweep: a new sweep first writes ``OUT/manifest.json``
+(the resolved base scenario, the grid, the package version, the engine and the table's
+columns) and every row carries the :meth:`~sim2d.Scenario.digest` of the scenario it ran.
+``--resume`` compares the manifest with the command's and refuses (exit 2, naming the first
+field that differs) when they disagree; ``--overwrite`` discards the folder's sweep and starts
+a new one there. A part file that cannot be read, lacks the manifest's columns or holds rows
+whose scenario digest is not the one of their point is set aside as ``*.corrupt`` with a
+warning and its points are computed again. The final table is then identical to an
+uninterrupted run. :func:`load_table` reads a sweep back.
 
 Plots (``--plots``): heatmaps of the cycle and of the rotation per cycle over diameter x k_s,
 and the cycle against the diameter for each k_s.
@@ -26,6 +34,8 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import json
+import math
 import os
 import sys
 import time
@@ -35,7 +45,8 @@ from typing import Any
 
 import numpy as np
 
-from sim2d import Scenario, ScenarioError, default_scenario, run_episode
+import graspopt
+from sim2d import Scenario, SimError, check_output_dir, default_scenario, run_episode
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -55,8 +66,14 @@ METRICS = (
 )
 
 
+#: manifest format written into every sweep folder
+FORMAT = "graspopt-sweep/1"
+#: most grid points one sweep may have
+MAX_POINTS = 1_000_000
+
+
 class GridError(ValueError):
-    """A grid specification is malformed (the message names the field)."""
+    """A grid specification or the output folder is not usable (the message names the field)."""
 
 
 def parse_values(field: str, spec: Any) -> list[Any]:
@@ -67,16 +84,16 @@ def parse_values(field: str, spec: Any) -> list[Any]:
         return list(spec)
     if isinstance(spec, dict):
         try:
-            return list(np.linspace(float(spec["start"]), float(spec["stop"]), int(spec["num"])))
-        except (KeyError, TypeError, ValueError):
+            return _linspace(field, float(spec["start"]), float(spec["stop"]), int(spec["num"]))
+        except (KeyError, TypeError, ValueError, OverflowError):
             raise GridError(f"grid field {field!r}: a range table needs start, stop, num") from None
+    if not isinstance(spec, (str, int, float)) or isinstance(spec, bool):
+        raise GridError(f"grid field {field!r}: {spec!r} is not a list, a range table or a SPEC string")
     s = str(spec)
     try:
         if ":" in s:
             a, b, n = s.split(":")
-            if int(n) < 1:
-                raise ValueError
-            return [float(v) for v in np.linspace(float(a), float(b), int(n))]
+            return _linspace(field, float(a), float(b), int(n))
         vals: list[Any] = []
         for v in s.split(","):
             v = v.strip()
@@ -85,23 +102,42 @@ def parse_values(field: str, spec: Any) -> list[Any]:
             except ValueError:
                 vals.append(v)
         return vals
+    except GridError:
+        raise
     except ValueError:
         raise GridError(f"grid field {field!r}: bad values {s!r} (use a,b,c or start:stop:num)") from None
 
 
+def _linspace(field: str, a: float, b: float, n: int) -> list[Any]:
+    if not (math.isfinite(a) and math.isfinite(b)) or not 1 <= n <= MAX_POINTS:
+        raise GridError(f"grid field {field!r}: start:stop:num needs finite ends and 1 <= num <= {MAX_POINTS}")
+    return [float(v) for v in np.linspace(a, b, n)]
+
+
+def _plain(v: Any) -> Any:
+    """Return a grid value as a plain JSON-able Python value (numpy scalars unwrapped)."""
+    return v.item() if isinstance(v, np.generic) else v
+
+
 def build_grid(axes: dict[str, list[Any]], base: Scenario) -> list[dict[str, Any]]:
-    """All grid points (cartesian product, fixed order), each validated against the scenario."""
+    """All grid points (cartesian product, fixed order), each validated against the scenario.
+
+    Each point is ``{"point": i, field: value, ...}``; validating builds every point's scenario,
+    so a value out of range or an object the hand cannot grasp is refused before any work.
+    """
     known = set(Scenario.__dataclass_fields__) | {"diameter_mm"}
     for name in axes:
         if name not in known or name in ("hand", "cpg"):
             raise GridError(f"grid field {name!r} is not a scenario field (one of {sorted(known - {'hand', 'cpg'})})")
+    if math.prod(len(v) for v in axes.values()) > MAX_POINTS:
+        raise GridError(f"the grid has more than {MAX_POINTS} points")
     names = list(axes)
     points = []
     for i, combo in enumerate(itertools.product(*(axes[n] for n in names))):
-        p = dict(zip(names, combo))
+        p = {n: _plain(v) for n, v in zip(names, combo)}
         try:
             base.with_(**p)
-        except (ScenarioError, TypeError, ValueError) as exc:
+        except (SimError, TypeError, ValueError) as exc:
             raise GridError(f"grid point {p}: {exc}") from None
         points.append({"point": i, **p})
     if not points:
@@ -109,13 +145,18 @@ def build_grid(axes: dict[str, list[Any]], base: Scenario) -> list[dict[str, Any
     return points
 
 
+def point_scenario(base: Scenario, point: dict[str, Any]) -> Scenario:
+    """Return the scenario of one grid point."""
+    return base.with_(**{k: v for k, v in point.items() if k != "point"})
+
+
 def run_chunk(chunk: Sequence[dict[str, Any]], base: Scenario) -> list[dict[str, Any]]:
-    """Run the episodes of one chunk (executed in a worker)."""
+    """Run the episodes of one chunk (executed in a worker); each row carries its scenario digest."""
     rows = []
     for p in chunk:
-        params = {k: v for k, v in p.items() if k != "point"}
-        m = run_episode(base.with_(**params)).metrics()
-        rows.append({**p, **{k: getattr(m, k) for k in METRICS}})
+        sc = point_scenario(base, p)
+        m = run_episode(sc).metrics()
+        rows.append({**p, "scenario_hash": sc.digest(), **{k: getattr(m, k) for k in METRICS}})
     return rows
 
 
@@ -127,6 +168,122 @@ def _write_chunk(out: Path, rows: list[dict[str, Any]]) -> None:
     tmp = out / f".part-{first:07d}.{os.getpid()}.tmp"
     df.to_parquet(tmp, index=False)
     os.replace(tmp, out / f"part-{first:07d}.parquet")  # atomic: a chunk is on disk whole or not at all
+
+
+def engine() -> str:
+    """Which closed loop computes the episodes ("compiled" with numba, else "python")."""
+    import importlib.util
+
+    return "compiled" if importlib.util.find_spec("numba") is not None else "python"
+
+
+def manifest(axes: dict[str, list[Any]], base: Scenario, points: list[dict[str, Any]]) -> dict[str, Any]:
+    """Describe what defines a sweep, compared field by field on ``--resume``."""
+    return {
+        "format": FORMAT,
+        "package_version": graspopt.__version__,
+        "engine": engine(),
+        "columns": ["point", *axes, "scenario_hash", *METRICS],
+        "grid": {k: [_plain(v) for v in vals] for k, vals in axes.items()},
+        "points": len(points),
+        "base": base.to_dict(),
+    }
+
+
+def _first_difference(old: Any, new: Any, path: str = "") -> str | None:
+    """Path of the first field where two manifests differ (``None`` when equal)."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        for k in list(old) + [k for k in new if k not in old]:
+            sub = f"{path}.{k}" if path else str(k)
+            if k not in old or k not in new:
+                return f"{sub} ({'missing on disk' if k not in old else 'not in this command'})"
+            d = _first_difference(old[k], new[k], sub)
+            if d is not None:
+                return d
+        return None
+    if old != new:
+        return f"{path} = {old!r} on disk, {new!r} now"
+    return None
+
+
+def _owned(out: Path) -> list[Path]:
+    """List the files of a sweep in ``out`` (what ``--overwrite`` removes)."""
+    pats = ("part-*.parquet", ".part-*.tmp", "part-*.parquet.corrupt", "manifest.json")
+    return [f for pat in pats for f in out.glob(pat)]
+
+
+def prepare_output(out: Path, man: dict[str, Any], resume: bool, overwrite: bool) -> None:
+    """Check the output folder against the sweep (raises :class:`GridError`; writes nothing)."""
+    check_output_dir("--out", out)
+    if not out.exists():
+        return
+    mpath = out / "manifest.json"
+    has_parts = any(out.glob("part-*.parquet"))
+    if overwrite or not (has_parts or mpath.exists()):
+        return
+    if not resume:
+        raise GridError(
+            f"{out} already holds a sweep: pass --resume to continue it, --overwrite to replace it, or choose another --out"
+        )
+    if not mpath.exists():
+        raise GridError(
+            f"{out} holds parts but no manifest.json (an older or foreign sweep): use --overwrite or another --out"
+        )
+    try:
+        old = json.loads(mpath.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise GridError(f"{mpath} is unreadable ({exc}): use --overwrite or another --out") from None
+    diff = _first_difference(old, json.loads(json.dumps(man)))
+    if diff is not None:
+        raise GridError(
+            f"--resume: {out} holds a different sweep ({diff}); use --overwrite to start a new dataset there, "
+            "or another --out"
+        )
+
+
+def _write_manifest(out: Path, man: dict[str, Any]) -> None:
+    tmp = out / f".manifest.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps(man, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    os.replace(tmp, out / "manifest.json")
+
+
+def _warn(msg: str) -> None:
+    print(f"warning: {msg}", file=sys.stderr)
+
+
+def valid_points(out: Path, points: list[dict[str, Any]], base: Scenario, columns: list[str]) -> set[int]:
+    """Points whose rows are on disk and proven to be this sweep's; bad parts are set aside.
+
+    A part that cannot be read, whose columns are not ``columns``, or any of whose rows has a
+    point id outside the grid, a duplicate point or a scenario digest other than its point's,
+    is renamed to ``*.corrupt`` (with a warning) and its points count as not done.
+    """
+    import pandas as pd
+
+    expected: dict[int, str] = {}
+    done: set[int] = set()
+    for part in sorted(out.glob("part-*.parquet")):
+        try:
+            df = pd.read_parquet(part)
+            if list(df.columns) != columns:
+                raise ValueError(f"columns {list(df.columns)} are not the manifest's {columns}")
+            ids = df["point"].to_numpy()
+            if len(df) == 0 or not np.issubdtype(ids.dtype, np.integer):
+                raise ValueError("no rows" if len(df) == 0 else "point ids are not integers")
+            for pid, h in zip(ids.tolist(), df["scenario_hash"].tolist()):
+                if not 0 <= pid < len(points) or pid in done:
+                    raise ValueError(f"point {pid} is {'outside the grid' if pid in done or pid >= 0 else 'negative'}")
+                if pid not in expected:
+                    expected[pid] = point_scenario(base, points[pid]).digest()
+                if h != expected[pid]:
+                    raise ValueError(f"point {pid} was computed for another scenario")
+        except Exception as exc:  # noqa: BLE001 - any unreadable part is set aside, never kept
+            bad = part.with_name(part.name + ".corrupt")
+            os.replace(part, bad)
+            _warn(f"{part} is not usable ({type(exc).__name__}: {exc}); set aside as {bad.name}, its points run again")
+            continue
+        done.update(ids.tolist())
+    return done
 
 
 def load_table(out: str | Path) -> Any:
@@ -155,14 +312,65 @@ def run_sweep(
     cluster: str | None = None,
     resume: bool = False,
     progress: bool = True,
+    axes: dict[str, list[Any]] | None = None,
+    overwrite: bool = False,
+    scheduler_timeout: float = 10.0,
 ) -> Any:
-    """Run (the missing part of) a sweep and return its table."""
+    """Run (the missing part of) a sweep and return its table (see the module docstring).
+
+    ``axes`` (the grid's fields and values) go into the manifest; by default they are read
+    off ``points``. Raises :class:`GridError` before any work when ``out`` cannot hold this
+    sweep (a different sweep on ``--resume``, an existing one without ``resume`` or
+    ``overwrite``, a file in the way) or the scheduler cannot be reached.
+    """
+    if axes is None:
+        names = [k for k in points[0] if k != "point"]
+        axes = {n: list(dict.fromkeys(p[n] for p in points)) for n in names}
+    man = manifest(axes, base, points)
+    prepare_output(out, man, resume, overwrite)
+    client = lc = None
+    if scheduler or cluster:
+        from dask.distributed import Client, LocalCluster
+
+        try:
+            if cluster == "local":
+                lc = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True)
+            client = Client(lc if lc is not None else scheduler, timeout=scheduler_timeout)
+        except (OSError, TimeoutError, ValueError) as exc:
+            if lc is not None:
+                lc.close()
+            raise GridError(f"--scheduler {scheduler}: cannot connect within {scheduler_timeout:g} s ({exc})") from None
+    try:
+        return _run(points, base, out, man, chunk, workers, client, resume, overwrite, progress)
+    finally:
+        if client is not None:
+            client.close()
+        if lc is not None:
+            lc.close()
+
+
+def _run(
+    points: list[dict[str, Any]],
+    base: Scenario,
+    out: Path,
+    man: dict[str, Any],
+    chunk: int,
+    workers: int,
+    client: Any,
+    resume: bool,
+    overwrite: bool,
+    progress: bool,
+) -> Any:
     out.mkdir(parents=True, exist_ok=True)
-    if resume:
-        done = set(load_table(out)["point"].tolist()) if any(out.glob("part-*.parquet")) else set()
+    if overwrite:
+        for f in _owned(out):
+            f.unlink()
+    for f in out.glob(".part-*.tmp"):  # left by a killed run: never a whole chunk
+        f.unlink()
+    if resume and (out / "manifest.json").exists():
+        done = valid_points(out, points, base, man["columns"])
     else:
-        if any(out.glob("part-*.parquet")):
-            raise GridError(f"{out} already holds a sweep: pass --resume to continue it, or choose another --out")
+        _write_manifest(out, man)
         done = set()
     todo = [p for p in points if p["point"] not in done]
     chunks = list(_chunks(todo, chunk))
@@ -174,21 +382,14 @@ def run_sweep(
     if not chunks:
         bar.close()
         return load_table(out)
-    if scheduler or cluster:
-        from dask.distributed import Client, LocalCluster, as_completed
+    if client is not None:
+        from dask.distributed import as_completed
 
-        lc = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True) if cluster == "local" else None
-        client = Client(lc if lc is not None else scheduler)
-        try:
-            futures = [client.submit(run_chunk, c, base, pure=False) for c in chunks]
-            for fut in as_completed(futures):
-                rows = fut.result()
-                _write_chunk(out, rows)
-                bar.update(len(rows))
-        finally:
-            client.close()
-            if lc is not None:
-                lc.close()
+        futures = [client.submit(run_chunk, c, base, pure=False) for c in chunks]
+        for fut in as_completed(futures):
+            rows = fut.result()
+            _write_chunk(out, rows)
+            bar.update(len(rows))
     elif workers <= 1:
         for c in chunks:
             rows = run_chunk(c, base)
@@ -259,34 +460,63 @@ def plot_sweep(df: Any, out: Path) -> list[Path]:
     return written
 
 
+def _load_config(path: str, base: Scenario, axes: dict[str, list[Any]]) -> Scenario:
+    """Read a sweep TOML (``[grid]`` and ``[base]`` tables) into ``axes``; return the base scenario."""
+    try:
+        with open(path, "rb") as fh:
+            cfg = tomllib.load(fh)
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise GridError(f"--config {path}: not a readable TOML file ({exc})") from None
+    unknown = set(cfg) - {"grid", "base"}
+    if unknown:
+        raise GridError(f"{path}: unknown tables {sorted(unknown)} (allowed: grid, base)")
+    for table in ("grid", "base"):
+        if table in cfg and not isinstance(cfg[table], dict):
+            raise GridError(f"{path}: {table} = {cfg[table]!r} must be a table ([{table}])")
+    try:
+        if "base" in cfg:
+            base = Scenario.from_dict(cfg["base"], base)
+        for k, v in cfg.get("grid", {}).items():
+            axes[k] = parse_values(k, v)
+    except (GridError, SimError) as exc:
+        raise GridError(f"{path}: {exc}") from None
+    return base
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", help="TOML with a [grid] table and optional [base] scenario changes")
     ap.add_argument("--grid", action="append", default=[], metavar="FIELD=SPEC")
-    ap.add_argument("--scenario", help="base scenario TOML (default: the calibrated default)")
+    ap.add_argument(
+        "--scenario", help="base scenario TOML; fields it omits come from the calibrated default (the default)"
+    )
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="change the base scenario")
     ap.add_argument("--out", required=True, help="output folder of the Parquet dataset")
     ap.add_argument("--chunk", type=int, default=8)
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--scheduler", help="dask.distributed scheduler address")
+    ap.add_argument("--scheduler-timeout", type=float, default=10.0, help="seconds to reach the scheduler (default 10)")
     ap.add_argument("--cluster", choices=("local",), help="start a dask LocalCluster")
-    ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--resume", action="store_true", help="continue the sweep in --out (same manifest only)")
+    ap.add_argument("--overwrite", action="store_true", help="discard the sweep in --out and start a new one there")
     ap.add_argument("--plots", action="store_true")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     try:
-        base = Scenario.from_toml(args.scenario) if args.scenario else default_scenario()
+        if args.resume and args.overwrite:
+            raise GridError("--resume and --overwrite exclude each other")
+        if args.chunk < 1 or args.workers < 1 or args.workers > 1024:
+            raise GridError("--chunk must be >= 1 and --workers in [1, 1024]")
+        if not (math.isfinite(args.scheduler_timeout) and args.scheduler_timeout > 0):
+            raise GridError(f"--scheduler-timeout {args.scheduler_timeout}: must be a number of seconds > 0")
+        if args.scheduler and args.cluster:
+            raise GridError("--scheduler and --cluster exclude each other")
+        base = default_scenario()
+        if args.scenario:
+            base = Scenario.from_toml(args.scenario, base)
         axes: dict[str, list[Any]] = {}
         if args.config:
-            with open(args.config, "rb") as fh:
-                cfg = tomllib.load(fh)
-            unknown = set(cfg) - {"grid", "base"}
-            if unknown:
-                raise GridError(f"{args.config}: unknown tables {sorted(unknown)} (allowed: grid, base)")
-            if "base" in cfg:
-                base = Scenario.from_dict(cfg["base"], base)
-            for k, v in cfg.get("grid", {}).items():
-                axes[k] = parse_values(k, v)
+            base = _load_config(args.config, base, axes)
         for item in args.grid:
             if "=" not in item:
                 raise GridError(f"--grid {item!r}: expected FIELD=SPEC")
@@ -297,24 +527,37 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise GridError(f"--set {item!r}: expected FIELD=VALUE")
             k, v = item.split("=", 1)
             val = parse_values(k.strip(), v)
-            base = base.with_(**{k.strip(): val[0]})
+            if len(val) != 1:
+                raise GridError(f"--set {item!r}: one value expected")
+            try:
+                base = base.with_(**{k.strip(): val[0]})
+            except SimError as exc:
+                raise GridError(f"--set {item!r}: {exc}") from None
         if not axes:
             raise GridError("no grid: give --grid FIELD=SPEC or --config FILE")
-        if args.chunk < 1 or args.workers < 1:
-            raise GridError("--chunk and --workers must be >= 1")
         points = build_grid(axes, base)
-    except (GridError, ScenarioError, OSError, tomllib.TOMLDecodeError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    out = Path(args.out)
-    t0 = time.time()
-    try:
+        out = Path(args.out)
+        t0 = time.time()
         df = run_sweep(
-            points, base, out, args.chunk, args.workers, args.scheduler, args.cluster, args.resume, not args.no_progress
+            points,
+            base,
+            out,
+            args.chunk,
+            args.workers,
+            args.scheduler,
+            args.cluster,
+            args.resume,
+            not args.no_progress,
+            axes=axes,
+            overwrite=args.overwrite,
+            scheduler_timeout=args.scheduler_timeout,
         )
-    except GridError as exc:
+    except (GridError, SimError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"interrupted: the finished chunks are in {args.out}; run again with --resume", file=sys.stderr)
+        return 130
     print(f"{len(df)} grid points in {out} ({time.time() - t0:.1f} s)")
     if args.plots:
         for p in plot_sweep(df, out):

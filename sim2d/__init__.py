@@ -7,7 +7,8 @@ paper's figures (cycle, contact and non-contact periods, rotation per cycle).
 
 from .controller import Controller, Phase
 from .episode import Episode, EpisodeMetrics, run_episode
-from .errors import MissingExtraError, ScenarioError, SimError
+from .errors import MissingExtraError, OutputPathError, ScenarioError, ScenarioFileError, SimError
+from .outputs import check_output_dir, check_output_file
 from .scenario import Scenario, default_scenario
 
 __all__ = [
@@ -15,10 +16,14 @@ __all__ = [
     "Episode",
     "EpisodeMetrics",
     "MissingExtraError",
+    "OutputPathError",
     "Phase",
     "Scenario",
     "ScenarioError",
+    "ScenarioFileError",
     "SimError",
+    "check_output_dir",
+    "check_output_file",
     "default_scenario",
     "run_episode",
 ]

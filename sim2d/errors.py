@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["MissingExtraError", "ScenarioError", "SimError"]
+__all__ = ["MissingExtraError", "OutputPathError", "ScenarioError", "ScenarioFileError", "SimError"]
 
 
 class SimError(Exception):
@@ -21,6 +21,16 @@ class ScenarioError(SimError, ValueError):
         super().__init__(f"{field} = {value!r} is invalid: allowed {allowed}")
 
 
+class ScenarioFileError(ScenarioError):
+    """A scenario file cannot be read or parsed (``field`` is the path)."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.field = path
+        self.value = None
+        self.allowed = reason
+        SimError.__init__(self, f"scenario file {path}: {reason}")
+
+
 class MissingExtraError(SimError, ImportError):
     """An optional dependency is missing; the message names the pip extra."""
 
@@ -28,3 +38,13 @@ class MissingExtraError(SimError, ImportError):
         super().__init__(
             f"{purpose} needs the optional package '{module}'; install it with: pip install 'graspopt[{extra}]'"
         )
+
+
+class OutputPathError(SimError, ValueError):
+    """An output path cannot be written (``path`` names it; ``reason`` says why)."""
+
+    def __init__(self, option: str, path: str, reason: str) -> None:
+        self.option = option
+        self.path = path
+        self.reason = reason
+        super().__init__(f"{option} {path}: {reason}")

@@ -16,9 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from cpg import MatsuokaParams
-from graspopt.hand import DEFAULT_GEOMETRY, HandGeometry
+from graspopt.errors import GraspOptError
+from graspopt.hand import DEFAULT_GEOMETRY, HandGeometry, can_grasp, graspable_diameters
 
-from .errors import ScenarioError
+from .errors import ScenarioError, ScenarioFileError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -28,6 +29,10 @@ else:  # pragma: no cover
 __all__ = ["Scenario", "default_scenario"]
 
 _FEEDBACK = ("group", "role")
+#: most recorded control ticks of one episode (about 0.4 kB each, allocated up front: 4 GB)
+MAX_RECORDED_TICKS = 1e7
+#: most warm-up ticks (not recorded; bounded so that a typo does not run for days)
+MAX_WARMUP_TICKS = 1e9
 _PLANTS = ("kinematic", "pymunk")
 
 
@@ -36,7 +41,7 @@ def _num(name: str, v: Any, low: float | None = None, high: float | None = None,
         raise ScenarioError(name, v, "a real number")
     try:
         x = float(v)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ScenarioError(name, v, "a real number") from None
     rng = f"{'>' if strict else '>='} {low}" if low is not None else "finite"
     if high is not None:
@@ -48,6 +53,32 @@ def _num(name: str, v: Any, low: float | None = None, high: float | None = None,
     ):
         raise ScenarioError(name, v, rng)
     return x
+
+
+def _nested(table: str, value: Any, exc: Exception) -> ScenarioError:
+    """Turn a sub-table's error into a ScenarioError naming ``table.field``."""
+    if hasattr(exc, "field") and hasattr(exc, "allowed"):
+        return ScenarioError(f"{table}.{exc.field}", getattr(exc, "value", None), str(exc.allowed))
+    return ScenarioError(table, value, str(exc))
+
+
+def _seed(v: Any) -> int:
+    """Check a seed: a non-negative integer (an integral float such as 3.0 is accepted)."""
+    if isinstance(v, bool):
+        raise ScenarioError("seed", v, "an integer >= 0")
+    if isinstance(v, float):
+        if not (math.isfinite(v) and v.is_integer()):
+            raise ScenarioError("seed", v, "an integer >= 0")
+        v = int(v)
+    try:
+        import operator
+
+        seed = operator.index(v)
+    except TypeError:
+        raise ScenarioError("seed", v, "an integer >= 0") from None
+    if not 0 <= seed < 2**63:
+        raise ScenarioError("seed", v, "an integer >= 0 and < 2**63")
+    return int(seed)
 
 
 @dataclass(frozen=True)
@@ -158,11 +189,29 @@ class Scenario:
             )
         if self.physics_dt > 0.01:
             raise ScenarioError("physics_dt", self.physics_dt, "<= 0.01 s")
-        try:
-            seed = int(self.seed)
-        except (TypeError, ValueError):
-            raise ScenarioError("seed", self.seed, "an integer") from None
-        s(self, "seed", seed)
+        s(self, "seed", _seed(self.seed))
+        if self.duration / self.control_period > MAX_RECORDED_TICKS:
+            raise ScenarioError(
+                "duration",
+                self.duration,
+                f"at most {MAX_RECORDED_TICKS:.0e} recorded ticks (duration / control_period)",
+            )
+        if self.warmup / self.control_period > MAX_WARMUP_TICKS:
+            raise ScenarioError(
+                "warmup", self.warmup, f"at most {MAX_WARMUP_TICKS:.0e} ticks (warmup / control_period)"
+            )
+        if not can_grasp(self.hand, self.diameter, self.approach_distance):
+            rng = graspable_diameters(self.hand, self.approach_distance)
+            where = (
+                f"{1e3 * rng[0]:.1f} to {1e3 * rng[1]:.1f} mm for this hand and stand-off"
+                if rng
+                else "none: this hand cannot grasp any cylinder from 5 to 200 mm"
+            )
+            raise ScenarioError(
+                "diameter",
+                self.diameter,
+                f"a cylinder the hand can grasp (initial posture within the joint limits): {where}",
+            )
 
     @property
     def radius(self) -> float:
@@ -175,9 +224,15 @@ class Scenario:
         return int(round(self.control_period / self.physics_dt))
 
     def with_(self, **changes: Any) -> Scenario:
-        """Copy with fields changed (``diameter_mm`` accepted)."""
+        """Copy with fields changed (``diameter_mm`` accepted); unknown fields raise :class:`ScenarioError`."""
+        known = {f.name for f in fields(self)}
+        for k, v in changes.items():
+            if k not in known | {"diameter_mm"}:
+                raise ScenarioError(k, v, f"one of the scenario fields {sorted(known | {'diameter_mm'})}")
         if "diameter_mm" in changes:
-            changes["diameter"] = float(changes.pop("diameter_mm")) / 1000.0
+            if "diameter" in changes:
+                raise ScenarioError("diameter_mm", changes["diameter_mm"], "either diameter or diameter_mm, not both")
+            changes["diameter"] = _num("diameter_mm", changes.pop("diameter_mm"), 5.0, 200.0) / 1000.0
         return replace(self, **changes)
 
     # ------------------------------------------------------------------ TOML
@@ -191,6 +246,8 @@ class Scenario:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], base: Scenario | None = None) -> Scenario:
         """Build from a mapping (missing fields from ``base`` or the defaults)."""
+        if not isinstance(data, Mapping):
+            raise ScenarioError("scenario", data, "a table of scenario fields")
         known = {f.name for f in fields(cls)} | {"diameter_mm"}
         kw: dict[str, Any] = {}
         for k, v in data.items():
@@ -203,15 +260,19 @@ class Scenario:
             kw["diameter"] = _num("diameter_mm", kw.pop("diameter_mm"), 5.0, 200.0) / 1000.0
         start = base or cls()
         if "hand" in kw:
+            if not isinstance(kw["hand"], Mapping):
+                raise ScenarioError("hand", kw["hand"], "a table of hand dimensions ([hand] in TOML)")
             try:
                 kw["hand"] = HandGeometry.from_dict({**start.hand.to_dict(), **dict(kw["hand"])})
-            except ValueError as exc:
-                raise ScenarioError("hand", kw["hand"], str(exc)) from None
+            except (GraspOptError, TypeError, ValueError) as exc:
+                raise _nested("hand", kw["hand"], exc) from None
         if "cpg" in kw:
+            if not isinstance(kw["cpg"], Mapping):
+                raise ScenarioError("cpg", kw["cpg"], "a table of neuron constants ([cpg] in TOML)")
             try:
                 kw["cpg"] = MatsuokaParams.from_dict({**asdict(start.cpg), **dict(kw["cpg"])})
-            except ValueError as exc:
-                raise ScenarioError("cpg", kw["cpg"], str(exc)) from None
+            except (TypeError, ValueError) as exc:
+                raise _nested("cpg", kw["cpg"], exc) from None
         return replace(start, **kw)
 
     @classmethod
@@ -220,10 +281,21 @@ class Scenario:
         try:
             with open(path, "rb") as fh:
                 data = tomllib.load(fh)
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ScenarioError(str(path), None, f"a readable TOML file ({exc})") from None
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise ScenarioFileError(str(path), f"not a readable TOML file ({exc})") from None
         data.pop("calibration", None)  # provenance notes written by experiments/calibrate.py
-        return cls.from_dict(data, base)
+        try:
+            return cls.from_dict(data, base)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{path}: {exc.field}", exc.value, exc.allowed) from None
+
+    def digest(self) -> str:
+        """Return a 16-hex-digit SHA-256 of every field (``to_dict`` as canonical JSON): equal iff the scenarios are."""
+        import hashlib
+        import json
+
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def to_toml(self) -> str:
         """TOML text of the scenario."""

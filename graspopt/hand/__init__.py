@@ -19,7 +19,7 @@ from .kinematics import (
     tip_velocities,
 )
 from .model import DLSResult, PinocchioHand, geometry_to_urdf
-from .reach import ReachReport, contact_targets, max_rotation, reachability
+from .reach import ReachReport, can_grasp, contact_targets, graspable_diameters, max_rotation, reachability
 
 __all__ = [
     "DEFAULT_GEOMETRY",
@@ -32,10 +32,12 @@ __all__ = [
     "PAPER_JOINT_UPPER",
     "PinocchioHand",
     "ReachReport",
+    "can_grasp",
     "contact_targets",
     "fingertip_jacobians",
     "fingertip_positions",
     "geometry_to_urdf",
+    "graspable_diameters",
     "ik_closed_form",
     "joint_margins",
     "joint_torques",

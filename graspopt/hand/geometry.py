@@ -40,13 +40,24 @@ PAPER_JOINT_UPPER = (math.pi / 9, 4 * math.pi / 9, math.pi / 2)
 
 
 def _pos(name: str, v: Any) -> float:
+    if isinstance(v, bool):
+        raise ParameterError(name, v, "a positive length [m]")
     try:
         x = float(v)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ParameterError(name, v, "a positive length [m]") from None
     if not math.isfinite(x) or x <= 0:
         raise ParameterError(name, v, "a finite length > 0 [m]")
     return x
+
+
+def _floats(name: str, v: Any, allowed: str) -> tuple[float, ...]:
+    if isinstance(v, (str, bytes)) or isinstance(v, bool):
+        raise ParameterError(name, v, allowed)
+    try:
+        return tuple(float(x) for x in v)
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError(name, v, allowed) from None
 
 
 @dataclass(frozen=True)
@@ -85,16 +96,16 @@ class HandGeometry:
     def __post_init__(self) -> None:
         for name in ("base_radius", "base_height", "l1", "l2", "l3"):
             object.__setattr__(self, name, _pos(name, getattr(self, name)))
-        ang = tuple(float(a) for a in self.base_angles)
+        ang = _floats("base_angles", self.base_angles, "one finite angle [rad] per finger")
         if len(ang) < 1 or not all(math.isfinite(a) for a in ang):
             raise ParameterError("base_angles", self.base_angles, "one finite angle [rad] per finger")
         object.__setattr__(self, "base_angles", ang)
-        gh = float(self.grasp_height)
+        gh = _floats("grasp_height", [self.grasp_height], "a finite height [m]")[0]
         if not math.isfinite(gh):
             raise ParameterError("grasp_height", self.grasp_height, "a finite height [m]")
         object.__setattr__(self, "grasp_height", gh)
-        lo = tuple(float(x) for x in self.lower)
-        hi = tuple(float(x) for x in self.upper)
+        lo = _floats("lower", self.lower, "3 joint angles [rad]")
+        hi = _floats("upper", self.upper, "3 joint angles [rad]")
         if len(lo) != 3 or len(hi) != 3:
             raise ParameterError("lower/upper", (self.lower, self.upper), "3 limits per finger")
         for j, (a, b) in enumerate(zip(lo, hi)):

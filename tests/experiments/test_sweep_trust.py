@@ -1,0 +1,123 @@
+"""Sweeps prove what they resume: manifest checks, per-row scenario digests, corrupt parts."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+EXP = ROOT / "experiments"
+sys.path.insert(0, str(EXP))
+
+pd = pytest.importorskip("pandas")
+pytest.importorskip("pyarrow")
+
+GRID = ["--grid", "diameter_mm=50,75", "--grid", "k_s=5,20", "--set", "duration=8", "--set", "warmup=2"]
+
+
+def sweep(*args, **kw):
+    return subprocess.run(
+        [sys.executable, str(EXP / "sweep.py"), *args, "--no-progress", "--workers", "1", "--chunk", "1"],
+        capture_output=True,
+        text=True,
+        **kw,
+    )
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "sweep"
+    r = sweep(*GRID, "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def one_line_error(r, *words):
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), r.stderr
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+
+
+def test_manifest_and_row_digests(reference):
+    import sweep as sw
+
+    from sim2d import default_scenario
+
+    man = json.loads((reference / "manifest.json").read_text())
+    assert man["format"] == sw.FORMAT and man["points"] == 4
+    assert man["grid"] == {"diameter_mm": [50.0, 75.0], "k_s": [5.0, 20.0]}
+    assert man["base"]["duration"] == 8.0 and man["engine"] in ("compiled", "python")
+    t = sw.load_table(reference)
+    assert list(t.columns) == man["columns"]
+    base = default_scenario(duration=8.0, warmup=2.0)
+    for row in t.itertuples():
+        assert row.scenario_hash == base.with_(diameter_mm=row.diameter_mm, k_s=row.k_s).digest()
+    assert t["scenario_hash"].nunique() == 4
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        (["--set", "back_speed=2"], "base.back_speed"),
+        (["--grid", "k_s=5,20,30"], "grid.k_s"),
+        (["--set", "seed=3"], "base.seed"),
+    ],
+)
+def test_resume_with_another_configuration_is_refused(reference, tmp_path, change, field):
+    out = tmp_path / "s"
+    shutil.copytree(reference, out)
+    before = sorted(p.name for p in out.iterdir())
+    r = sweep(*GRID, *change, "--out", str(out), "--resume")
+    one_line_error(r, field, "--overwrite")
+    assert sorted(p.name for p in out.iterdir()) == before  # nothing written
+    r = sweep(*GRID, *change, "--out", str(out), "--overwrite")
+    assert r.returncode == 0, r.stderr
+    import sweep as sw
+
+    man = json.loads((out / "manifest.json").read_text())
+    assert sw._first_difference(man, json.loads((reference / "manifest.json").read_text())).startswith(field)
+    assert not list(out.glob("*.corrupt"))
+
+
+def test_corrupt_parts_are_recomputed(reference, tmp_path):
+    import sweep as sw
+
+    out = tmp_path / "s"
+    shutil.copytree(reference, out)
+    parts = sorted(out.glob("part-*.parquet"))
+    assert len(parts) == 4
+    parts[0].write_bytes(b"")  # zero length
+    parts[1].write_bytes(parts[1].read_bytes()[:60])  # truncated
+    parts[2].write_text("garbage\n")
+    r = sweep(*GRID, "--out", str(out), "--resume")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.count("warning:") == 3 and "Traceback" not in r.stderr
+    assert len(list(out.glob("*.corrupt"))) == 3
+    pd.testing.assert_frame_equal(sw.load_table(out), sw.load_table(reference))
+
+
+def test_rows_of_another_scenario_are_not_kept(reference, tmp_path):
+    import sweep as sw
+
+    other = tmp_path / "other"
+    r = sweep(*GRID, "--set", "back_speed=2", "--out", str(other))
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "s"
+    shutil.copytree(reference, out)
+    shutil.copy(other / "part-0000002.parquet", out / "part-0000002.parquet")  # same point id, other scenario
+    r = sweep(*GRID, "--out", str(out), "--resume")
+    assert r.returncode == 0, r.stderr
+    assert "another scenario" in r.stderr
+    pd.testing.assert_frame_equal(sw.load_table(out), sw.load_table(reference))
+
+
+def test_parts_without_manifest_refused(reference, tmp_path):
+    out = tmp_path / "s"
+    shutil.copytree(reference, out)
+    (out / "manifest.json").unlink()
+    one_line_error(sweep(*GRID, "--out", str(out), "--resume"), "manifest.json")
