@@ -12,6 +12,7 @@ records where every number of ``A``, ``P`` and ``H`` goes.
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -85,19 +86,28 @@ class KKTPattern:
 
 
 def _order(nk: int, adj: list[set[int]], cls: list[int]) -> list[int]:
-    """Minimum-degree elimination order inside increasing classes."""
+    """Minimum-degree elimination order inside increasing classes (ties: lowest index).
+
+    A heap of ``(class, degree, index)`` with lazy invalidation: an entry whose degree is no
+    longer current is skipped. Only the neighbours of an eliminated node change degree, so
+    the whole order costs ``O(sum |nb|^2 + n log n)`` instead of the quadratic scan.
+    """
     adj = [set(a) for a in adj]
-    alive = set(range(nk))
+    alive = [True] * nk
+    heap = [(cls[i], len(adj[i]), i) for i in range(nk)]
+    heapq.heapify(heap)
     order = []
-    while alive:
-        c = min(cls[i] for i in alive)
-        k = min((i for i in alive if cls[i] == c), key=lambda i: (len(adj[i]), i))
+    while heap:
+        c, deg, k = heapq.heappop(heap)
+        if not alive[k] or deg != len(adj[k]):
+            continue
         nb = adj[k]
         for i in nb:
             adj[i] |= nb
             adj[i].discard(i)
             adj[i].discard(k)
-        alive.discard(k)
+            heapq.heappush(heap, (cls[i], len(adj[i]), i))
+        alive[k] = False
         order.append(k)
     return order
 
@@ -109,7 +119,7 @@ def _ldl_symbolic(nk: int, Kp: I64, Ki: I64) -> tuple[I64, I64, I64, I64, I64]:
     rows: list[list[int]] = []  # row pattern of L, topological order
     for k in range(nk):
         flag[k] = k
-        pattern: list[int] = []
+        paths: list[list[int]] = []
         for p in range(Kp[k], Kp[k + 1]):
             i = int(Ki[p])
             path = []
@@ -119,8 +129,8 @@ def _ldl_symbolic(nk: int, Kp: I64, Ki: I64) -> tuple[I64, I64, I64, I64, I64]:
                 path.append(i)
                 flag[i] = k
                 i = int(parent[i])
-            pattern = path + pattern  # LDL's stack order: latest path first
-        rows.append(pattern)
+            paths.append(path)
+        rows.append([i for path in reversed(paths) for i in path])  # LDL's stack order: latest path first
     cols: list[list[int]] = [[] for _ in range(nk)]
     for k, pattern in enumerate(rows):
         for i in pattern:

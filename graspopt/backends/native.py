@@ -67,7 +67,10 @@ STATUS_NAMES = (
     "AlmostPrimalInfeasible",
     "AlmostDualInfeasible",
     "InsufficientProgress",
+    "InvalidData",  # a row with NaN or Inf numbers: never sent to the kernel
 )
+#: status code of a row whose numbers are not all finite
+INVALID_DATA = STATUS_NAMES.index("InvalidData")
 
 #: default settings, in the kernel's settings-vector order (Clarabel 0.11's defaults)
 DEFAULTS: dict[str, Any] = {
@@ -167,6 +170,21 @@ class NativeResult:
         return (self.status == 0) | (self.status == 5)
 
 
+def _invalid_rows(B: int, n: int, m: int) -> tuple[NDArray[Any], ...]:
+    """Engine outputs for ``B`` rows that were not solved (NaN answers, status ``InvalidData``)."""
+    nan = np.nan
+    return (
+        np.full((B, n), nan),
+        np.full((B, m), nan),
+        np.full((B, m), nan),
+        np.full(B, nan),
+        np.full(B, nan),
+        np.full(B, INVALID_DATA, np.int64),
+        np.zeros(B, np.int64),
+        np.full((B, 5), nan),
+    )
+
+
 class NativeSolver(ReusableSolver):
     """Reusable native interior-point solver for one structure.
 
@@ -253,12 +271,24 @@ class NativeSolver(ReusableSolver):
             warm = warm_start.solved()
             t = np.where(warm, warm_start.tau, 1.0)[:, None]
             X0, S0, Z0 = warm_start.x / t, warm_start.s / t, warm_start.z / t
+            warm &= np.isfinite(X0).all(1) & np.isfinite(S0).all(1) & np.isfinite(Z0).all(1)
         t0 = time.perf_counter()
-        out = self._run(self._settings, A_vals, b, p_diag, warm, X0, S0, Z0)
+        # every row is checked at the boundary: a row with NaN or Inf numbers is not solved (its
+        # own status, NaN answers) and does not reach the kernel, so it cannot touch other rows
+        good = np.isfinite(A_vals).all(1) & np.isfinite(b).all(1) & np.isfinite(p_diag).all(1)
+        if good.all():
+            out = self._run(self._settings, A_vals, b, p_diag, warm, X0, S0, Z0)
+        else:
+            out = _invalid_rows(B, n, m)
+            k = np.flatnonzero(good)
+            if k.size:
+                part = self._run(self._settings, A_vals[k], b[k], p_diag[k], warm[k], X0[k], S0[k], Z0[k])
+                for arr, new in zip(out, part, strict=True):
+                    arr[k] = new
         # second chance for answers that are not clean: a cold start (a warm start too close to
         # the boundary can stall), every solve refined against the unregularised KKT matrix,
         # Clarabel's smaller static regularisation
-        redo = np.flatnonzero(out[5] > 2)
+        redo = np.flatnonzero((out[5] > 2) & (out[5] != INVALID_DATA))
         if redo.size and self.options["iterative_refinement"] != "always":
             st = self._settings.copy()
             st[_SETTING_KEYS.index("iterative_refinement")] = _IR_CODE["always"]
@@ -272,6 +302,11 @@ class NativeSolver(ReusableSolver):
             for arr, new in zip(out, again, strict=True):
                 arr[redo[better]] = new[better]
         x, s_, z, tau, kappa, status, iters, info = out
+        # an answer with non-finite numbers (overflow inside the iteration) is never "solved"
+        broken = ((status == 0) | (status == 5)) & ~(
+            np.isfinite(x).all(1) & np.isfinite(s_).all(1) & np.isfinite(z).all(1) & np.isfinite(tau) & (tau > 0)
+        )
+        status[broken] = STATUS_NAMES.index("NumericalError")
         res = NativeResult(x, s_, z, tau, kappa, status, iters, info, time.perf_counter() - t0)
         self.last = res
         return res
