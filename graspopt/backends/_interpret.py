@@ -43,6 +43,7 @@ def interpret(
     elapsed: float,
     iterations: int,
     resolve: Callable[[GraspProblem], Solution],
+    raw_status: str | None = None,
 ) -> Solution:
     """Turn a raw conic answer into a :class:`~graspopt.Solution`.
 
@@ -64,9 +65,12 @@ def interpret(
         Iterations taken.
     resolve : callable
         Solves another problem with the same backend (used for the feasibility re-check).
+    raw_status : str, optional
+        The backend's own status text, recorded in the solution (default ``name``), for
+        backends whose vocabulary was mapped onto Clarabel's names.
     """
     nx = problem.n_vars
-    common: dict[str, Any] = {"solve_time": elapsed, "iterations": iterations, "raw_status": name}
+    common: dict[str, Any] = {"solve_time": elapsed, "iterations": iterations, "raw_status": raw_status or name}
     if name in ("Solved", "AlmostSolved") and x is not None:
         xv = np.asarray(x)[:nx]
         out = Solution.from_x(problem, xv, Status.OPTIMAL, backend, **common)

@@ -138,7 +138,11 @@ class _Primal:
             f = -t
         else:  # feasibility: any point will do; the least-squares one is well posed for IPOPT
             f = ca.sumsqr(x)
-        opts: dict[str, Any] = {"ipopt": dict(ipopt, print_level=0, sb="yes"), "print_time": False}
+        opts: dict[str, Any] = {
+            "ipopt": dict(ipopt, print_level=0, sb="yes"),
+            "print_time": False,
+            "inputs_check": False,
+        }
         self.solver = ca.nlpsol("grasp", "ipopt", {"x": z, "p": p, "f": f, "g": ca.vertcat(*g)}, opts)
         self.lbg = np.array(lbg, dtype=float)
         self.ubg = np.array([float(u) for u in ubg])

@@ -67,6 +67,7 @@ class ClarabelSolver(ReusableSolver):
                 raise ParameterError(f"clarabel option {key!r}", value, "a clarabel.DefaultSettings field")
             setattr(settings, key, value)
         self._settings = settings
+        self._options = dict(options)  # the feasibility re-check uses the same settings
         self._cones = _cones(self.template)
         P, A, q, b = self.template.data(problem)
         self._solver = clarabel.DefaultSolver(P, q, A, b, self._cones, settings)
@@ -97,5 +98,5 @@ class ClarabelSolver(ReusableSolver):
             np.asarray(sol.z),
             elapsed=elapsed,
             iterations=int(sol.iterations),
-            resolve=lambda p: ClarabelSolver(p).solve(p),
+            resolve=lambda p: ClarabelSolver(p, **self._options).solve(p),
         )

@@ -9,9 +9,12 @@ problems are kept in a per-process cache keyed by structure, so even
 This formulation is written independently of :mod:`._conic` (cvxpy atoms instead of hand-built
 cone rows) so the two backends cross-check each other.
 
-Status map: ``optimal`` -> optimal; ``optimal_inaccurate`` -> optimal if the residuals pass,
-else numerical failure; ``infeasible`` / ``infeasible_inaccurate`` -> infeasible with the
-equilibrium constraint's dual as the certificate (verified independently);
+Status map (:data:`STATUS_MAP`, cvxpy's names onto Clarabel's, then the shared
+:func:`._interpret.interpret` for every conic backend): ``optimal`` -> optimal;
+``optimal_inaccurate`` -> optimal if the residuals pass, else numerical failure; ``infeasible``
+/ ``infeasible_inaccurate`` -> infeasible only with a verified certificate (the equilibrium
+constraint's dual), otherwise confirmed by solving the pure feasibility version, otherwise
+numerical failure (a reused compilation was seen to return an unverifiable certificate);
 ``unbounded*`` -> unbounded; anything else -> numerical failure.
 """
 
@@ -25,9 +28,19 @@ import numpy as np
 
 from ..contact import ContactModel
 from ..problem import GraspProblem, ObjectiveKind, Structure
-from ..solution import Solution, Status, verify_certificate
+from ..solution import Solution
 from ._base import ReusableSolver
-from ._interpret import ACCEPT_TOL
+from ._interpret import interpret
+
+#: cvxpy status -> the Clarabel status name :func:`._interpret.interpret` understands
+STATUS_MAP = {
+    "optimal": "Solved",
+    "optimal_inaccurate": "AlmostSolved",
+    "infeasible": "PrimalInfeasible",
+    "infeasible_inaccurate": "AlmostPrimalInfeasible",
+    "unbounded": "DualInfeasible",
+    "unbounded_inaccurate": "AlmostDualInfeasible",
+}
 
 __all__ = ["CvxpySolver"]
 
@@ -148,6 +161,7 @@ class CvxpySolver(ReusableSolver):
         super().__init__(problem)
         self._comp = _compiled(problem.structure) if cache else _Compiled(problem.structure)
         self._solver = solver
+        self._user_options = dict(options)
         self._options = (dict(DEFAULT_CLARABEL) if solver == "CLARABEL" else {}) | options
 
     def solve(self, problem: GraspProblem) -> Solution:
@@ -164,22 +178,17 @@ class CvxpySolver(ReusableSolver):
         elapsed = time.perf_counter() - t0
         stats = comp.problem.solver_stats
         it = int(stats.num_iters) if stats is not None and stats.num_iters is not None else -1
-        common: dict[str, Any] = {"solve_time": elapsed, "iterations": it, "raw_status": raw}
-        if raw in ("optimal", "optimal_inaccurate"):
-            x = np.asarray(comp.x.value, dtype=float)
-            out = Solution.from_x(problem, x, Status.OPTIMAL, self.name, **common)
-            scale = 1.0 + float(np.linalg.norm(problem.required_wrench())) + float(np.abs(x).max(initial=0.0))
-            if raw == "optimal_inaccurate" and out.residuals is not None and out.residuals.max > ACCEPT_TOL * scale:
-                return Solution.from_x(problem, x, Status.NUMERICAL_FAILURE, self.name, **common)
-            return out
-        if raw in ("infeasible", "infeasible_inaccurate"):
-            dual = comp.eq.dual_value
-            # cvxpy reports the dual of "G x == w" with the sign of the separating direction y
-            cert = verify_certificate(problem, np.asarray(dual, dtype=float)) if dual is not None else None
-            if cert is not None and cert.verified:
-                return Solution.from_x(problem, None, Status.INFEASIBLE, self.name, certificate=cert, **common)
-            status = Status.INFEASIBLE if raw == "infeasible" else Status.NUMERICAL_FAILURE
-            return Solution.from_x(problem, None, status, self.name, certificate=cert, **common)
-        if raw.startswith("unbounded"):
-            return Solution.from_x(problem, None, Status.UNBOUNDED, self.name, **common)
-        return Solution.from_x(problem, None, Status.NUMERICAL_FAILURE, self.name, **common)
+        name = STATUS_MAP.get(raw, "NumericalError")
+        x = comp.x.value if name in ("Solved", "AlmostSolved") else None
+        dual = comp.eq.dual_value  # the dual of "G x == w" has the sign of the separating direction
+        return interpret(
+            self.name,
+            problem,
+            name,
+            None if x is None else np.asarray(x, dtype=float),
+            None if dual is None else np.asarray(dual, dtype=float),
+            elapsed=elapsed,
+            iterations=it,
+            resolve=lambda p: CvxpySolver(p, self._solver, False, **self._user_options).solve(p),
+            raw_status=raw,
+        )
