@@ -16,7 +16,7 @@ Examples
 """
 
 from .analysis import CycleStats, MatsuokaEstimate, cycle_stats, matsuoka_estimate, on_intervals
-from .errors import CPGError, MissingExtraError, ParameterError, ShapeError
+from .errors import CPGError, MissingExtraError, NumericalError, ParameterError, ShapeError, StepTooLargeError
 from .feedback import (
     PAPER_LIMITS,
     JointLimits,
@@ -35,6 +35,7 @@ from .network import (
     oscillation_condition,
 )
 from .params import MatsuokaParams
+from .stability import max_stable_step
 from .triggers import (
     PAPER_FINGER_NEURON,
     TriggerDetector,
@@ -54,11 +55,13 @@ __all__ = [
     "MatsuokaNetwork",
     "MatsuokaParams",
     "MissingExtraError",
+    "NumericalError",
     "NetworkBatch",
     "PAPER_FINGER_NEURON",
     "PAPER_LIMITS",
     "ParameterError",
     "ShapeError",
+    "StepTooLargeError",
     "Trajectory",
     "TriggerDetector",
     "TriggerEvent",
@@ -79,6 +82,7 @@ __all__ = [
     "role_mask",
     "simulate",
     "step",
+    "max_stable_step",
 ]
 
 __version__ = "0.1.0"

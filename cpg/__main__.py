@@ -8,13 +8,16 @@ Examples
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
 from .analysis import cycle_stats, matsuoka_estimate
-from .errors import CPGError, MissingExtraError
+from .errors import CPGError, MissingExtraError, ParameterError
 from .integrate import simulate
 from .network import mutual_inhibition
 from .params import MatsuokaParams
@@ -83,10 +86,49 @@ def plot_fig5b(
     plt.close(fig)
 
 
+_FIGURE_TYPES = (".png", ".pdf", ".svg")
+
+
+def _check_out(path: str) -> None:
+    """Check the figure path before any work (exit 2 from :func:`main` when it cannot be written)."""
+    p = Path(path)
+    if p.suffix.lower() not in _FIGURE_TYPES:
+        raise ParameterError("--out", path, f"a file name ending in {', '.join(_FIGURE_TYPES)}")
+    if p.is_dir():
+        raise ParameterError("--out", path, "a file, not a folder")
+    if not p.parent.is_dir():
+        raise ParameterError("--out", path, f"a file in an existing folder ({p.parent} does not exist)")
+    if not os.access(p.parent, os.W_OK | os.X_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise ParameterError("--out", path, "a writable file")
+    if importlib.util.find_spec("matplotlib") is None:
+        raise MissingExtraError("matplotlib", "plot", "drawing Fig 5(b)")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the process exit code."""
+    """Run the CLI; returns the process exit code (0 done, 2 bad arguments, 3 internal error)."""
+    try:
+        code = _main(argv)
+        sys.stdout.flush()
+        return code
+    except BrokenPipeError:  # ``| head``: the reader went away
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:  # noqa: BLE001 - an internal error must not look like an answer
+        if os.environ.get("GRASPOPT_DEBUG"):
+            raise
+        print(f"python -m cpg: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 3
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     try:
+        if args.skip_cycles < 0:
+            raise ParameterError("--skip-cycles", args.skip_cycles, "an integer >= 0")
+        if args.out:
+            _check_out(args.out)
         params = MatsuokaParams(args.tau, args.tau_prime, args.beta, args.u0)
         net = mutual_inhibition(args.inhibition, params)
         tr = simulate(net, args.duration, args.dt, method=args.method)
@@ -94,6 +136,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"network oscillates: {net.oscillates()}  (backend {tr.backend}, {args.method}, dt {args.dt} s)")
         for i in range(net.n):
             st = cycle_stats(tr.t, tr.u, i, skip_cycles=args.skip_cycles)
+            if st.n_cycles == 0:
+                print(
+                    f"N{i + 1}: no complete cycle in {args.duration:g} s after skipping {args.skip_cycles} "
+                    "(simulate longer, skip fewer, or the network does not oscillate)"
+                )
+                continue
             print(
                 f"N{i + 1}: cycles {st.n_cycles}  period {st.period:.3f} s  on {st.on_time:.3f} s  "
                 f"off {st.off_time:.3f} s  duty {st.duty:.3f}  overlap {st.overlap:.3f} s  "

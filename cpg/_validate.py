@@ -33,7 +33,7 @@ def finite(field: str, value: Any, allowed: str = "a finite real number") -> flo
         raise ParameterError(field, value, allowed)
     try:
         x = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ParameterError(field, value, allowed) from None
     if not math.isfinite(x):
         raise ParameterError(field, value, allowed)
@@ -44,7 +44,7 @@ def finite_array(field: str, value: ArrayLike, shape: tuple[int | None, ...]) ->
     """Return ``value`` as a float64 array of ``shape`` (``None`` = any size), all finite."""
     try:
         arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ParameterError(field, value, "a real array") from None
     if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
         want = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"

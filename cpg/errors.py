@@ -9,11 +9,20 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["CPGError", "MissingExtraError", "ParameterError", "ShapeError"]
+__all__ = ["CPGError", "MissingExtraError", "NumericalError", "ParameterError", "ShapeError", "StepTooLargeError"]
 
 
 class CPGError(Exception):
     """Base class of every error raised by :mod:`cpg`."""
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    """Return ``repr(value)``, cut to ``limit`` characters (a 5000-digit number stays readable)."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int beyond Python's digit limit for str()
+        text = f"<{type(value).__name__} too large to print>"
+    return text if len(text) <= limit else text[: limit - 5] + "...>"
 
 
 class ParameterError(CPGError, ValueError):
@@ -33,11 +42,19 @@ class ParameterError(CPGError, ValueError):
         self.field = field
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{field} = {value!r} is invalid: allowed {allowed}")
+        super().__init__(f"{field} = {_short(value)} is invalid: allowed {allowed}")
 
 
 class ShapeError(ParameterError):
     """An array argument has the wrong shape."""
+
+
+class StepTooLargeError(ParameterError):
+    """The integration step is beyond the method's stability limit for the network's time constants."""
+
+
+class NumericalError(CPGError, ArithmeticError):
+    """An integration produced non-finite numbers (reported, never returned as a result)."""
 
 
 class MissingExtraError(CPGError, ImportError):

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import finite, finite_array
+from ._validate import finite_array, nonnegative
 from .errors import ParameterError, ShapeError
 from .triggers import PAPER_FINGER_NEURON
 
@@ -125,7 +125,7 @@ def feedback(margins: ArrayLike, mask: ArrayLike, k_s: float, *, empty: float = 
     ndarray, shape (..., K)
         Feedback of every neuron, dimensionless.
     """
-    ks = finite("k_s", k_s)
+    ks = nonnegative("k_s", k_s)
     n = np.asarray(margins, dtype=float)
     m = np.asarray(mask, dtype=bool)
     if m.ndim < 2 or n.ndim < 1 or m.shape[-1] != n.shape[-1]:

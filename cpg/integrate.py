@@ -29,8 +29,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._validate import finite_array, positive
-from .errors import MissingExtraError, ParameterError, ShapeError
+from .errors import MissingExtraError, NumericalError, ParameterError, ShapeError, StepTooLargeError
 from .network import MatsuokaNetwork, NetworkBatch
+from .stability import max_stable_step
 
 __all__ = [
     "Backend",
@@ -46,6 +47,8 @@ __all__ = [
 Method = Literal["rk4", "euler"]
 Backend = Literal["auto", "numpy", "numba"]
 _METHODS = ("rk4", "euler")
+#: largest recording :func:`simulate` allocates (u and v together) [bytes]
+MAX_RECORD_BYTES = 8e9
 
 
 def _have_numba() -> bool:
@@ -78,7 +81,7 @@ def _check_method(method: str) -> str:
 class _Pack:
     """Network parameters laid out for the kernels: (B,) vectors and (n, n, B) weights."""
 
-    __slots__ = ("inv_tau", "inv_taup", "beta", "u0", "W", "n", "B", "batched")
+    __slots__ = ("inv_tau", "inv_taup", "beta", "u0", "W", "n", "B", "batched", "_hmax")
 
     def __init__(self, net: MatsuokaNetwork | NetworkBatch) -> None:
         if isinstance(net, MatsuokaNetwork):
@@ -99,6 +102,16 @@ class _Pack:
         else:
             raise ParameterError("network", type(net).__name__, "a MatsuokaNetwork or NetworkBatch")
         self.n, self.B = int(self.W.shape[0]), int(self.W.shape[2])
+        self._hmax: dict[str, float] = {}
+
+    def check_step(self, h: float, method: str) -> None:
+        """Raise :class:`StepTooLargeError` when ``h`` is beyond the method's stability limit."""
+        hmax = self._hmax.get(method)
+        if hmax is None:
+            W = np.transpose(self.W, (2, 0, 1))
+            hmax = self._hmax[method] = max_stable_step(self.inv_tau, self.inv_taup, self.beta, W, method)
+        if h > hmax:
+            raise StepTooLargeError("dt", h, f"<= {hmax:.4g} s, the {method} stability limit for these time constants")
 
 
 class CPGState:
@@ -330,11 +343,17 @@ def step(
     if int(substeps) < 1:
         raise ParameterError("substeps", substeps, "an integer >= 1")
     be = _resolve_backend(backend)
+    state._pack.check_step(h, method)
     buf = state._S
     if S is None:
         buf.fill(0.0)
     else:
-        s = np.asarray(S, dtype=float)
+        try:
+            s = np.asarray(S, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            raise ParameterError("S", type(S).__name__, "a real array") from None
+        if not np.isfinite(s).all():
+            raise ParameterError("S", "array with non-finite entries", "finite values")
         n, B = state._pack.n, state._pack.B
         if s.shape == (n,):
             buf[0] = s[:, None]
@@ -361,6 +380,8 @@ def step(
         state._scratch,
     )
     state.t += h * int(substeps)
+    if not (np.isfinite(state._u).all() and np.isfinite(state._v).all()):
+        raise NumericalError(f"cpg.step produced non-finite states at t = {state.t:g} s (is the feedback S sane?)")
     return state
 
 
@@ -474,10 +495,19 @@ def simulate(
         want = _Pack(network)
         if (pack.n, pack.B) != (want.n, want.B):
             raise ShapeError("initial", "state of another network shape", "a state of this network")
+    pack.check_step(h, method)
     Sarr, stride = _feedback_array(S, pack, nsteps)
     t0 = state.t
+    K = nsteps // rec + 1 if rec > 0 else 2
+    need = 2 * K * pack.n * pack.B * 8
+    if need > MAX_RECORD_BYTES:
+        raise ParameterError(
+            "duration",
+            duration,
+            f"a recording of at most {MAX_RECORD_BYTES / 1e9:.0f} GB (this one needs {need / 1e9:.3g} GB: "
+            "shorten it, raise record_every or pass record_every=0)",
+        )
     if rec > 0:
-        K = nsteps // rec + 1
         out_u = np.empty((K, pack.n, pack.B))
         out_v = np.empty((K, pack.n, pack.B))
         out_u[0] = state._u
@@ -493,6 +523,8 @@ def simulate(
         out_u = np.stack([u_first, state._u])
         out_v = np.stack([v_first, state._v])
         t = np.array([t0, state.t])
+    if not (np.isfinite(state._u).all() and np.isfinite(state._v).all()):
+        raise NumericalError("the integration produced non-finite states (check the feedback S and the parameters)")
     U = np.transpose(out_u, (0, 2, 1)) if pack.batched else out_u[:, :, 0]
     V = np.transpose(out_v, (0, 2, 1)) if pack.batched else out_v[:, :, 0]
     return Trajectory(t=t, u=U, v=V, final=state, dt=h, method=method, backend=be)
