@@ -37,8 +37,9 @@ from scipy.optimize import differential_evolution, minimize
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # reproduce_paper's claim checks
 
+from graspopt.cli import guarded
 from graspopt.hand import DEFAULT_GEOMETRY, contact_targets, ik_closed_form
-from sim2d import Scenario, SimError, run_episode
+from sim2d import Scenario, SimError, check_output_file, run_episode
 
 ROOT = Path(__file__).resolve().parent.parent
 TARGETS = {  # SPEC 6: cycle, contact, non-contact [s], rotation per cycle [rad]
@@ -137,12 +138,23 @@ def objective(x: np.ndarray) -> float:
     return float(e.max() + 0.1 * e.mean() + CLAIM_WEIGHT * claims(x))
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    return guarded(_main, argv, "calibrate.py")
+
+
+def _main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small search budget")
     ap.add_argument("--out", default=str(ROOT / "sim2d" / "data" / "default_scenario.toml"))
     ap.add_argument("--seed", type=int, default=7)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
+    try:
+        check_output_file("--out", args.out, (".toml",))
+        if args.seed < 0:
+            raise ValueError(f"--seed {args.seed}: must be an integer >= 0")
+    except (SimError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     t0 = time.time()
     res = differential_evolution(
         objective,

@@ -17,6 +17,7 @@ Usage: ``python experiments/reproduce_paper.py [--out DIR] [--quick] [--plants k
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 import sys
 import time
@@ -26,7 +27,8 @@ import numpy as np
 
 import cpg
 from cpg.__main__ import plot_fig5b
-from sim2d import default_scenario, run_episode
+from graspopt.cli import guarded
+from sim2d import MissingExtraError, SimError, check_output_dir, default_scenario, run_episode
 from sim2d.render import plot_fig9
 
 ROOT = Path(__file__).resolve().parent
@@ -97,32 +99,56 @@ def qualitative(ep50, ep75) -> list[tuple[str, bool, str]]:
     return out
 
 
+DEFAULT_PLANTS = "kinematic,pymunk"
+
+
+def _plants(spec: str, explicit: bool) -> list[str]:
+    """Return the plants to run, kinematic first (the reference every figure and claim is read from).
+
+    pymunk is dropped from the default list when it is not installed; asked for explicitly it
+    must be there.
+    """
+    plants = list(dict.fromkeys(p.strip() for p in spec.split(",") if p.strip()))
+    unknown = [p for p in plants if p not in ("kinematic", "pymunk")]
+    if unknown or not plants:
+        raise ValueError(f"--plants {spec!r}: a comma list of kinematic, pymunk")
+    if "kinematic" not in plants:
+        raise ValueError(
+            f"--plants {spec!r}: must include kinematic (the paper-faithful reference the table is read from)"
+        )
+    if "pymunk" in plants and importlib.util.find_spec("pymunk") is None:
+        if explicit:
+            raise MissingExtraError("pymunk", "sim", "the pymunk plant")
+        plants.remove("pymunk")
+    return ["kinematic"] + [p for p in plants if p != "kinematic"]
+
+
 def main(argv: list[str] | None = None) -> int:
+    return guarded(_main, argv, "reproduce_paper.py")
+
+
+def _main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "results"), help="output folder (default experiments/results)")
     ap.add_argument("--quick", action="store_true", help="10 s warm-up, 20 s recorded (tests)")
-    ap.add_argument("--plants", default="kinematic,pymunk", help="comma-separated plants")
+    ap.add_argument("--plants", default=DEFAULT_PLANTS, help="comma-separated plants, kinematic first (default: both)")
     args = ap.parse_args(argv)
-    out = Path(args.out)
+    try:
+        out = check_output_dir("--out", args.out)
+        plants = _plants(args.plants, explicit=args.plants != DEFAULT_PLANTS)
+        if importlib.util.find_spec("matplotlib") is None:
+            raise MissingExtraError("matplotlib", "plot", "the Fig 9 / Fig 5(b) figures")
+    except (SimError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
     warm, dur = (10.0, 20.0) if args.quick else (20.0, 30.0)
-    plants = [p for p in args.plants.split(",") if p]
-    try:
-        import pymunk  # noqa: F401
-    except ImportError:
-        plants = [p for p in plants if p != "pymunk"]
-    from sim2d.plants import make_plant  # noqa: F401  (fails early on a broken install)
-
     base = default_scenario(warmup=warm, duration=dur)
     episodes = {}
     for plant in plants:
-        try:
-            for D in (0.050, 0.075):
-                episodes[(plant, D)] = run_episode(base.with_(diameter=D, plant=plant))
-        except ModuleNotFoundError as exc:
-            print(f"plant {plant} unavailable: {exc}", file=sys.stderr)
-            plants.remove(plant)
+        for D in (0.050, 0.075):
+            episodes[(plant, D)] = run_episode(base.with_(diameter=D, plant=plant))
     n_skip = int(round(warm / 7.0))
     lines = [
         f"Calibrated default scenario: k_s = {base.k_s:.4g} /rad, k_w = {base.k_w:.4g} rad/s, "

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 import graspopt
+from graspopt.cli import guarded
 from sim2d import Scenario, SimError, check_output_dir, default_scenario, run_episode
 
 if sys.version_info >= (3, 11):
@@ -484,6 +485,10 @@ def _load_config(path: str, base: Scenario, axes: dict[str, list[Any]]) -> Scena
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    return guarded(_main, argv, "sweep.py")
+
+
+def _main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", help="TOML with a [grid] table and optional [base] scenario changes")
     ap.add_argument("--grid", action="append", default=[], metavar="FIELD=SPEC")

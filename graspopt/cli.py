@@ -1,16 +1,19 @@
 """Command line: ``graspopt solve FILE [--backend NAME] [--json]`` and ``graspopt backends``.
 
 Exit codes: 0 optimal, 1 solved but not optimal (infeasible, unbounded, numerical failure; the
-status is printed), 2 bad input (malformed file, unknown backend, missing extra). Nothing is
-written to disk.
+status is printed), 2 bad input (malformed file, unknown backend, missing extra; one line on
+stderr naming the file and what is wrong), 3 internal error. Nothing is written to disk.
+``--json`` prints strict JSON (``null`` where a number is not finite).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -21,9 +24,26 @@ from .io import load_problem
 from .solution import Solution
 
 
+def _strict(obj: Any) -> Any:
+    """Return ``obj`` with every non-finite float replaced by ``None`` (strict JSON has no NaN)."""
+    if isinstance(obj, dict):
+        return {k: _strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_strict(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _strict(obj.tolist())
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
 def _solution_json(sol: Solution) -> dict[str, Any]:
     def arr(a: Any) -> Any:
-        return None if a is None else np.where(np.isfinite(a), a, np.nan).tolist()
+        return None if a is None else np.asarray(a, dtype=float).tolist()
 
     out: dict[str, Any] = {
         "status": sol.status.value,
@@ -55,8 +75,44 @@ def _solution_json(sol: Solution) -> dict[str, Any]:
     return out
 
 
+def guarded(entry: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None = None, prog: str = "") -> int:
+    """Run a command-line entry point so that nothing it does can end in a misleading exit code.
+
+    A closed output pipe (``| head``) ends quietly with 0, Ctrl-C with 130, and any exception
+    that escapes ``entry`` (an internal error: user errors are the entry's to report, exit 2)
+    prints one line and returns 3, never Python's 1 (which the toolkit's commands use for
+    answers such as "solved, not optimal"); ``GRASPOPT_DEBUG=1`` shows the traceback instead.
+    Shared by every command line of the toolkit except :mod:`cpg`'s (which imports nothing of
+    graspopt).
+    """
+    try:
+        code = entry(argv)
+        sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+        return code
+    except BrokenPipeError:
+        # the reader went away: nothing more can be said; keep Python quiet at exit
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+    except KeyboardInterrupt:
+        print(f"{prog or 'graspopt'}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - an internal error must not look like an answer
+        if os.environ.get("GRASPOPT_DEBUG"):
+            raise
+        print(
+            f"{prog or 'graspopt'}: internal error: {type(exc).__name__}: {exc} (GRASPOPT_DEBUG=1 shows the traceback)",
+            file=sys.stderr,
+        )
+        return 3
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code."""
+    """Run the CLI; returns the exit code (see the module docstring)."""
+    return guarded(_main, argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     ap = argparse.ArgumentParser(prog="graspopt", description="Grasp force optimisation (Eqs 8-10).")
     sub = ap.add_subparsers(dest="cmd", required=True)
     ps = sub.add_parser("solve", help="solve a problem file (.json or .toml)")
@@ -78,7 +134,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps(_solution_json(sol), indent=2))
+        print(json.dumps(_strict(_solution_json(sol)), indent=2, allow_nan=False))
     else:
         print(sol.summary())
     return 0 if sol.ok else 1

@@ -60,7 +60,7 @@ class ContactModel(str, enum.Enum):
 def _vec3(field_name: str, value: ArrayLike) -> NDArray[np.float64]:
     try:
         a = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ParameterError(field_name, value, "a 3-vector of finite reals") from None
     if a.shape != (3,):
         raise ShapeError(field_name, value if a.size < 10 else f"shape {a.shape}", "a 3-vector")
@@ -89,7 +89,7 @@ def _real(field_name: str, value: Any, low: float | None = None, allow_inf: bool
         raise ParameterError(field_name, value, "a real number")
     try:
         x = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ParameterError(field_name, value, "a real number") from None
     if math.isnan(x) or (math.isinf(x) and not allow_inf):
         raise ParameterError(field_name, value, "a finite real number" + (" or inf" if allow_inf else ""))

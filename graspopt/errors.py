@@ -24,6 +24,15 @@ class GraspOptError(Exception):
     """Base class of every error raised by :mod:`graspopt`."""
 
 
+def _short(value: Any, limit: int = 80) -> str:
+    """Return ``repr(value)``, cut to ``limit`` characters (a 5000-digit number stays readable)."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int beyond Python's digit limit for str()
+        text = f"<{type(value).__name__} too large to print>"
+    return text if len(text) <= limit else text[: limit - 5] + "...>"
+
+
 class ParameterError(GraspOptError, ValueError):
     """A field of a problem or an option is outside its allowed range.
 
@@ -41,7 +50,7 @@ class ParameterError(GraspOptError, ValueError):
         self.field = field
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{field} = {value!r} is invalid: allowed {allowed}")
+        super().__init__(f"{field} = {_short(value)} is invalid: allowed {allowed}")
 
 
 class ShapeError(ParameterError):
@@ -54,7 +63,7 @@ class ProblemFileError(ParameterError):
     def __init__(self, file: str, field: str, value: Any, allowed: str) -> None:
         self.file = file
         super().__init__(field, value, allowed)
-        self.args = (f"{file}: {field} = {value!r} is invalid: allowed {allowed}",)
+        self.args = (f"{file}: {field} = {_short(value)} is invalid: allowed {allowed}",)
 
 
 class MissingExtraError(GraspOptError, ImportError):

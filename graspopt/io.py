@@ -41,7 +41,15 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["dumps_problem", "load_problem", "loads_problem", "save_problem"]
+__all__ = ["MAX_TEXT", "dumps_problem", "load_problem", "loads_problem", "save_problem"]
+
+#: largest problem text read [characters] (a 10 000-contact problem takes about 3 MB)
+MAX_TEXT = 50_000_000
+
+
+def _no_constant(name: str) -> Any:
+    """Refuse JSON's non-standard NaN / Infinity tokens (infinity is written as the string "inf")."""
+    raise ValueError(f'{name} is not JSON; write infinity as the string "inf"')
 
 
 def _fmt(path: Path | str) -> str:
@@ -53,27 +61,40 @@ def _fmt(path: Path | str) -> str:
 
 def loads_problem(text: str, fmt: str = "json", source: str = "<string>") -> GraspProblem:
     """Parse a problem from ``text`` in ``fmt`` ("json" or "toml")."""
+    if len(text) > MAX_TEXT:
+        raise ProblemFileError(source, "<file>", f"{len(text)} characters", f"at most {MAX_TEXT} characters")
     try:
-        data: Any = json.loads(text) if fmt == "json" else tomllib.loads(text)
+        data: Any = json.loads(text, parse_constant=_no_constant) if fmt == "json" else tomllib.loads(text)
     except json.JSONDecodeError as exc:
         raise ProblemFileError(
             source, f"<syntax, line {exc.lineno} column {exc.colno}>", exc.msg, "valid JSON"
         ) from None
     except tomllib.TOMLDecodeError as exc:
         raise ProblemFileError(source, "<syntax>", str(exc), "valid TOML") from None
+    except RecursionError:
+        raise ProblemFileError(source, "<syntax>", "nesting too deep", f"valid {fmt.upper()}") from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise ProblemFileError(source, "<syntax>", str(exc), f"valid {fmt.upper()}") from None
     try:
         return GraspProblem.from_dict(data)
     except ParameterError as exc:
         raise ProblemFileError(source, exc.field, exc.value, exc.allowed) from None
+    except (RecursionError, TypeError, ValueError, OverflowError) as exc:
+        raise ProblemFileError(source, "<content>", type(exc).__name__, f"a problem as documented ({exc})") from None
 
 
 def load_problem(path: str | Path) -> GraspProblem:
-    """Read a problem from a ``.json`` or ``.toml`` file."""
+    """Read a problem from a ``.json`` or ``.toml`` file (UTF-8, at most :data:`MAX_TEXT` characters)."""
     fmt = _fmt(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        p = Path(path)
+        if p.is_file() and p.stat().st_size > 4 * MAX_TEXT:
+            raise ProblemFileError(str(path), "<file>", f"{p.stat().st_size} bytes", f"at most {MAX_TEXT} characters")
+        text = p.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ProblemFileError(str(path), "<file>", str(exc), "a readable file") from None
+        raise ProblemFileError(str(path), "<file>", exc.strerror or str(exc), "a readable file") from None
+    except UnicodeDecodeError as exc:
+        raise ProblemFileError(str(path), "<file>", f"byte {exc.start} is not UTF-8", "a UTF-8 text file") from None
     return loads_problem(text, fmt, str(path))
 
 

@@ -192,18 +192,30 @@ def verify_certificate(problem: GraspProblem, y: ArrayLike, tol: float = 1e-7) -
     return Certificate(yv, gap, bool(gap > tol * (1.0 + float(np.linalg.norm(w)))))
 
 
+#: where mu = 0 (or mu_t = 0), a tangential force [N] (torsion [N m]) below this times (1 + f_n)
+#: counts as zero in the friction margin (solvers meet the cone to about 1e-10 N)
+FRICTIONLESS_TOL = 1e-6
+
+
 def friction_margins(problem: GraspProblem, local: ArrayLike, torsions: ArrayLike) -> NDArray[np.float64]:
-    """Friction margin ``f_n - f_req`` [N] of every contact (see :class:`Objective`)."""
+    """Friction margin ``f_n - f_req`` [N] of every contact (see :class:`Objective`), shape (N,).
+
+    Where a coefficient is zero (``mu = 0`` or ``mu_t = 0``) the force it multiplies must be
+    zero: up to :data:`FRICTIONLESS_TOL` it needs no normal force, beyond it the margin is
+    ``-inf`` (no normal force suffices; the cone residual reports the violation).
+    """
     loc = np.asarray(local, dtype=float)
     tor = np.asarray(torsions, dtype=float)
     out = np.empty(len(problem.contacts))
     for i, c in enumerate(problem.contacts):
         fn, ft = loc[i, 0], float(np.linalg.norm(loc[i, 1:]))
 
-        def ratio(num: float, coef: float) -> float:
+        def ratio(num: float, coef: float, fn: float = fn) -> float:
             if coef > 0:
                 return num / coef
-            return 0.0 if num <= 1e-12 else math.inf
+            # frictionless (mu = 0) or torsion-free (mu_t = 0): the cone asks for zero, which a
+            # solver meets to its tolerance; a larger value needs an infinite normal force
+            return 0.0 if num <= FRICTIONLESS_TOL * (1.0 + abs(fn)) else math.inf
 
         if c.model is ContactModel.POINT:
             req = ratio(ft, c.mu)

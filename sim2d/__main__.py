@@ -3,20 +3,36 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 from collections.abc import Sequence
 
+from graspopt.cli import guarded
+
 from .episode import run_episode
-from .errors import SimError
+from .errors import MissingExtraError, SimError
+from .outputs import check_output_file
 from .scenario import Scenario, default_scenario
+
+#: figure formats the Fig 9 panels can be written in
+FIGURE_TYPES = (".png", ".pdf", ".svg")
+
+
+def _need(module: str, what: str) -> None:
+    if importlib.util.find_spec(module) is None:
+        raise MissingExtraError(module, "plot", what)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code."""
+    """Run the CLI; returns the exit code (0 done, 2 bad arguments, 3 internal error)."""
+    return guarded(_main, argv, "python -m sim2d")
+
+
+def _main(argv: Sequence[str] | None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sim2d", description="CPG disk-rotation sandbox")
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="simulate one episode and print its figures")
-    r.add_argument("--scenario", help="TOML scenario (default: the calibrated default)")
+    r.add_argument("--scenario", help="TOML scenario; fields it omits come from the calibrated default")
     r.add_argument("--diameter-mm", type=float, default=None)
     r.add_argument("--plant", choices=("kinematic", "pymunk"), default=None)
     r.add_argument("--duration", type=float, default=None, help="recorded seconds")
@@ -26,7 +42,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     r.add_argument("--fig9", default=None, help="write the Fig 9 panels (PNG)")
     args = ap.parse_args(argv)
     try:
-        sc = Scenario.from_toml(args.scenario) if args.scenario else default_scenario()
+        if args.gif:
+            check_output_file("--gif", args.gif, (".gif",))
+            _need("PIL", "an animated GIF")
+        if args.fig9:
+            check_output_file("--fig9", args.fig9, FIGURE_TYPES)
+            _need("matplotlib", "the Fig 9 panels")
+        sc = default_scenario()
+        if args.scenario:  # fields the file omits come from the calibrated default
+            sc = Scenario.from_toml(args.scenario, sc)
         changes = {
             "diameter_mm": args.diameter_mm,
             "plant": args.plant,

@@ -7,6 +7,15 @@ from typing import Any
 __all__ = ["MissingExtraError", "OutputPathError", "ScenarioError", "ScenarioFileError", "SimError"]
 
 
+def _short(value: Any, limit: int = 80) -> str:
+    """Return ``repr(value)``, cut to ``limit`` characters (a 5000-digit number stays readable)."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int beyond Python's digit limit for str()
+        text = f"<{type(value).__name__} too large to print>"
+    return text if len(text) <= limit else text[: limit - 5] + "...>"
+
+
 class SimError(Exception):
     """Base class of every error raised by :mod:`sim2d`."""
 
@@ -18,7 +27,7 @@ class ScenarioError(SimError, ValueError):
         self.field = field
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{field} = {value!r} is invalid: allowed {allowed}")
+        super().__init__(f"{field} = {_short(value)} is invalid: allowed {allowed}")
 
 
 class ScenarioFileError(ScenarioError):

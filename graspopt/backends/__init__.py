@@ -22,10 +22,10 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import BackendNotAvailableError, MissingExtraError
+from ..errors import BackendNotAvailableError, MissingExtraError, ParameterError
 from ..problem import GraspProblem, Structure
 from ..solution import Solution
-from ._base import ReusableSolver
+from ._base import ReusableSolver, require_problem
 
 __all__ = [
     "BACKENDS",
@@ -74,7 +74,7 @@ def _resolve(backend: str) -> BackendInfo:
             if _installed(b):
                 return b
         raise MissingExtraError("clarabel", "socp", "solving a grasp problem")
-    info = _BY_NAME.get(backend)
+    info = _BY_NAME.get(backend) if isinstance(backend, str) else None
     if info is None:
         raise BackendNotAvailableError(backend, available_backends(), list(_BY_NAME))
     if not _installed(info):
@@ -100,6 +100,7 @@ def make_solver(problem: GraspProblem, backend: str = "auto", **options: Any) ->
     ReusableSolver
         Call ``.solve(p)`` with problems of the same structure; only numbers change.
     """
+    require_problem(problem)
     info = _resolve(backend)
     cls = getattr(importlib.import_module(info.module), info.cls)
     solver: ReusableSolver = cls(problem, **options)
@@ -132,7 +133,12 @@ def solve_many(problems: Iterable[GraspProblem], backend: str = "auto", **option
     Problems of one structure go to the solver together (:meth:`ReusableSolver.solve_batch`;
     the native backend solves them in one compiled call). Returns the solutions in input order.
     """
-    plist = list(problems)
+    try:
+        plist = list(problems)
+    except TypeError:
+        raise ParameterError("problems", type(problems).__name__, "an iterable of GraspProblem") from None
+    for k, p in enumerate(plist):
+        require_problem(p, f"problems[{k}]")
     groups: dict[Structure, list[int]] = {}
     for k, p in enumerate(plist):
         groups.setdefault(p.structure, []).append(k)

@@ -10,7 +10,14 @@ from ..errors import ParameterError, StructureMismatchError
 from ..problem import GraspProblem, Structure
 from ..solution import Solution
 
-__all__ = ["ReusableSolver", "check_options"]
+__all__ = ["ReusableSolver", "check_options", "require_problem"]
+
+
+def require_problem(problem: Any, field: str = "problem") -> GraspProblem:
+    """Return ``problem`` if it is a :class:`~graspopt.GraspProblem`, else raise :class:`~graspopt.ParameterError`."""
+    if not isinstance(problem, GraspProblem):
+        raise ParameterError(field, type(problem).__name__, "a GraspProblem")
+    return problem
 
 
 def check_options(backend: str, given: dict[str, Any], allowed: dict[str, Any]) -> dict[str, Any]:
@@ -33,11 +40,11 @@ class ReusableSolver(abc.ABC):
     name: str = ""
 
     def __init__(self, problem: GraspProblem, **options: Any) -> None:
-        self.structure: Structure = problem.structure
+        self.structure: Structure = require_problem(problem).structure
 
     def check(self, problem: GraspProblem) -> None:
         """Raise :class:`~graspopt.StructureMismatchError` unless ``problem`` has this structure."""
-        other = problem.structure
+        other = require_problem(problem).structure
         if other != self.structure:
             raise StructureMismatchError(
                 "problem structure differs from the solver's: " + self.structure.describe_difference(other)
