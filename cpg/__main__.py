@@ -13,6 +13,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -24,8 +25,13 @@ from .params import MatsuokaParams
 from .triggers import find_triggers
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m cpg", description=__doc__.splitlines()[0])
+    p = _Parser(prog="python -m cpg", description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=40.0, help="simulated time [s] (default 40)")
     p.add_argument("--dt", type=float, default=1e-3, help="step [s] (default 1e-3)")
     p.add_argument("--method", choices=("rk4", "euler"), default="rk4")

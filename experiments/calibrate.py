@@ -24,7 +24,6 @@ Usage: ``python experiments/calibrate.py [--quick] [--out sim2d/data/default_sce
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
@@ -37,7 +36,7 @@ from scipy.optimize import differential_evolution, minimize
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # reproduce_paper's claim checks
 
-from graspopt.cli import guarded
+from graspopt.cli import OneLineParser, guarded
 from graspopt.hand import DEFAULT_GEOMETRY, contact_targets, ik_closed_form
 from sim2d import Scenario, SimError, check_output_file, run_episode
 
@@ -143,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = OneLineParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small search budget")
     ap.add_argument("--out", default=str(ROOT / "sim2d" / "data" / "default_scenario.toml"))
     ap.add_argument("--seed", type=int, default=7)

@@ -16,7 +16,6 @@ Usage: ``python experiments/reproduce_paper.py [--out DIR] [--quick] [--plants k
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import math
 import sys
@@ -27,7 +26,7 @@ import numpy as np
 
 import cpg
 from cpg.__main__ import plot_fig5b
-from graspopt.cli import guarded
+from graspopt.cli import OneLineParser, guarded
 from sim2d import MissingExtraError, SimError, check_output_dir, default_scenario, run_episode
 from sim2d.render import plot_fig9
 
@@ -128,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = OneLineParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "results"), help="output folder (default experiments/results)")
     ap.add_argument("--quick", action="store_true", help="10 s warm-up, 20 s recorded (tests)")
     ap.add_argument("--plants", default=DEFAULT_PLANTS, help="comma-separated plants, kinematic first (default: both)")

@@ -32,7 +32,6 @@ Usage::
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import math
@@ -46,7 +45,7 @@ from typing import Any
 import numpy as np
 
 import graspopt
-from graspopt.cli import guarded
+from graspopt.cli import OneLineParser, guarded
 from sim2d import Scenario, SimError, check_output_dir, default_scenario, run_episode
 
 if sys.version_info >= (3, 11):
@@ -489,7 +488,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = OneLineParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", help="TOML with a [grid] table and optional [base] scenario changes")
     ap.add_argument("--grid", action="append", default=[], metavar="FIELD=SPEC")
     ap.add_argument(

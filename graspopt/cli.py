@@ -13,8 +13,9 @@ import json
 import math
 import os
 import sys
+import time
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -75,6 +76,14 @@ def _solution_json(sol: Solution) -> dict[str, Any]:
     return out
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An :class:`argparse.ArgumentParser` whose usage errors are one line (exit 2), not usage + error."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``prog: error: message`` on one line and exit with 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def guarded(entry: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None = None, prog: str = "") -> int:
     """Run a command-line entry point so that nothing it does can end in a misleading exit code.
 
@@ -113,7 +122,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    ap = argparse.ArgumentParser(prog="graspopt", description="Grasp force optimisation (Eqs 8-10).")
+    ap = OneLineParser(prog="graspopt", description="Grasp force optimisation (Eqs 8-10).")
     sub = ap.add_subparsers(dest="cmd", required=True)
     ps = sub.add_parser("solve", help="solve a problem file (.json or .toml)")
     ps.add_argument("file")
@@ -129,14 +138,17 @@ def _main(argv: Sequence[str] | None) -> int:
         return 0
     try:
         problem = load_problem(args.file)
+        t0 = time.perf_counter()
         sol = solve(problem, backend=args.backend)
+        wall = time.perf_counter() - t0  # set-up (structure, compilation) and solve, as the user waits
     except GraspOptError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps(_strict(_solution_json(sol)), indent=2, allow_nan=False))
+        print(json.dumps(_strict({**_solution_json(sol), "wall_time_s": wall}), indent=2, allow_nan=False))
     else:
         print(sol.summary())
+        print(f"wall time: {1e3 * wall:.1f} ms (set-up and solve; the solve alone {1e3 * sol.solve_time:.1f} ms)")
     return 0 if sol.ok else 1
 
 

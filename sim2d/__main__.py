@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import sys
 from collections.abc import Sequence
 
-from graspopt.cli import guarded
+from graspopt.cli import OneLineParser, guarded
 
 from .episode import run_episode
 from .errors import MissingExtraError, SimError
@@ -29,7 +28,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim2d", description="CPG disk-rotation sandbox")
+    ap = OneLineParser(prog="python -m sim2d", description="CPG disk-rotation sandbox")
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="simulate one episode and print its figures")
     r.add_argument("--scenario", help="TOML scenario; fields it omits come from the calibrated default")

@@ -24,17 +24,23 @@ def run(args, **kw):
 
 
 def test_tiny_sweep_local_and_dask(tmp_path):
-    a = run([*GRID, "--out", str(tmp_path / "a"), "--workers", "2", "--chunk", "1"])
+    # the first run compiles every kernel into an empty cache (2 fresh worker processes), the
+    # others load them: fresh vs cached, 2 vs 1 workers and processes vs dask, all bit-identical
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
+    a = run([*GRID, "--out", str(tmp_path / "a"), "--workers", "2", "--chunk", "1"], env=env)
     assert a.returncode == 0, a.stderr
     import sweep
 
     ta = sweep.load_table(tmp_path / "a")
     assert len(ta) == 4 and ta["point"].tolist() == [0, 1, 2, 3]
     assert set(ta["diameter_mm"]) == {50.0, 75.0}
-    b = run([*GRID, "--out", str(tmp_path / "b"), "--cluster", "local", "--workers", "2", "--chunk", "2"])
+    b = run([*GRID, "--out", str(tmp_path / "b"), "--cluster", "local", "--workers", "2", "--chunk", "2"], env=env)
     assert b.returncode == 0, b.stderr
     tb = sweep.load_table(tmp_path / "b")
     pd.testing.assert_frame_equal(ta, tb)  # same grid, same seed -> identical tables
+    c = run([*GRID, "--out", str(tmp_path / "c"), "--workers", "1", "--chunk", "4"], env=env)
+    assert c.returncode == 0, c.stderr
+    pd.testing.assert_frame_equal(ta, sweep.load_table(tmp_path / "c"))
     again = run([*GRID, "--out", str(tmp_path / "a")])
     assert again.returncode == 2 and "--resume" in again.stderr
 
