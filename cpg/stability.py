@@ -25,6 +25,8 @@ __all__ = ["max_stable_step"]
 
 #: neurons up to which every active set is checked
 _ALL_SETS_UP_TO = 8
+#: limits of small sets of networks already analysed: (method, n, parameter bytes) -> step [s]
+_CACHE: dict[tuple[str, int, bytes], float] = {}
 
 
 def _amplification(z: NDArray[np.complex128], method: str) -> NDArray[np.float64]:
@@ -100,5 +102,13 @@ def max_stable_step(
     B, n = Wa.shape[0], Wa.shape[1]
     cols = [np.broadcast_to(np.asarray(a, dtype=float).ravel(), (B,)) for a in (inv_tau, inv_taup, beta)]
     rows = np.unique(np.column_stack([*cols, Wa.reshape(B, -1)]), axis=0)  # each distinct network once
+    key = (method, n, rows.tobytes()) if rows.shape[0] <= 64 else None
+    if key is not None and key in _CACHE:
+        return _CACHE[key]
     lams = np.linalg.eigvals(_jacobians(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3:].reshape(-1, n, n)))
-    return float(_limits(lams, method).min(initial=np.inf))
+    h = float(_limits(lams, method).min(initial=np.inf))
+    if key is not None:
+        if len(_CACHE) >= 1024:
+            _CACHE.clear()
+        _CACHE[key] = h
+    return h
