@@ -28,6 +28,9 @@ __all__ = [
     "oscillation_condition",
 ]
 
+#: largest batch :meth:`NetworkBatch.repeat` allocates (parameters and weights) [bytes]
+MAX_BATCH_BYTES = 8e9
+
 
 @dataclass(frozen=True)
 class Equilibrium:
@@ -263,9 +266,12 @@ class NetworkBatch:
     @classmethod
     def repeat(cls, network: MatsuokaNetwork, size: int) -> NetworkBatch:
         """``size`` copies of one network (each can still get its own feedback input)."""
-        if int(size) < 1:
-            raise ParameterError("size", size, ">= 1")
+        if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
+            raise ParameterError("size", size, "an integer >= 1")
         p, B = network.params, int(size)
+        need = B * (4 + network.n * network.n) * 8
+        if need > MAX_BATCH_BYTES:
+            raise ParameterError("size", size, f"a batch of at most {MAX_BATCH_BYTES / 1e9:.0f} GB of parameters")
         return cls(
             tau=np.full(B, p.tau),
             tau_prime=np.full(B, p.tau_prime),

@@ -4,16 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from graspopt.errors import _short  # one helper for every package that may import graspopt
+
 __all__ = ["MissingExtraError", "OutputPathError", "ScenarioError", "ScenarioFileError", "SimError"]
-
-
-def _short(value: Any, limit: int = 80) -> str:
-    """Return ``repr(value)``, cut to ``limit`` characters (a 5000-digit number stays readable)."""
-    try:
-        text = repr(value)
-    except ValueError:  # an int beyond Python's digit limit for str()
-        text = f"<{type(value).__name__} too large to print>"
-    return text if len(text) <= limit else text[: limit - 5] + "...>"
 
 
 class SimError(Exception):

@@ -151,6 +151,12 @@ class _Primal:
         self.margin = margin
 
 
+def _iterations(stats: dict[str, Any]) -> int:
+    """IPOPT's iteration count of the last call, 0 where the stats hold none that is plausible."""
+    v = stats.get("iter_count")
+    return int(v) if isinstance(v, (int, float)) and 0 <= v < 10**7 and float(v).is_integer() else 0
+
+
 class _Separation:
     """The separation problem as a linear programme (HiGHS through ``casadi.qpsol``).
 
@@ -331,7 +337,7 @@ class CasadiSolver(ReusableSolver):
             res = pr.solver(x0=x0, p=params, lbx=lbx, ubx=ubx, lbg=pr.lbg, ubg=pr.ubg)
             stats = pr.solver.stats()
             raw = str(stats.get("return_status", "unknown"))
-            it += int(stats.get("iter_count", 0))
+            it += _iterations(stats)
             z = np.asarray(res["x"]).ravel()
             x = z[: pr.nx]
             if raw not in good:
@@ -347,7 +353,7 @@ class CasadiSolver(ReusableSolver):
                 res2 = pr.solver(x0=np.clip(z, lb2, ub2), p=params, lbx=lb2, ubx=ub2, lbg=pr.lbg, ubg=pr.ubg)
                 st2 = pr.solver.stats()
                 raw2 = str(st2.get("return_status", "unknown"))
-                it += int(st2.get("iter_count", 0))
+                it += _iterations(st2)
                 z2 = np.asarray(res2["x"]).ravel()
                 if raw2 in good and residuals(problem, z2[: pr.nx]).max <= max(
                     residuals(problem, x).max, POLISH_TOL * scale

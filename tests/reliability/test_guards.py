@@ -244,3 +244,9 @@ def test_partial_scenario_file_fills_from_the_calibrated_default(tmp_path):
 def test_free_finger_forces_must_be_finite():
     with pytest.raises(go.ParameterError):
         go.FreeContact([0, 0, 0], force=[np.nan, 0, 0])
+
+
+@pytest.mark.parametrize("size", [10**12, 2.5, True, 0])
+def test_batch_sizes_are_checked_before_allocating(size):
+    with pytest.raises(cpg.ParameterError, match="size"):
+        cpg.NetworkBatch.repeat(cpg.mutual_inhibition(), size)
