@@ -12,6 +12,9 @@ casadi     :mod:`.casadi_`                  casadi (casadi)      smooth NLP thro
 ========== ================================ ==================== =========================
 
 Availability is checked with :func:`importlib.util.find_spec`, without importing a backend.
+``"auto"`` follows this order except that it does not make a user wait for numba: see
+:func:`_auto` (single problems go to Clarabel until the native kernel is cached; without
+numba Clarabel ranks first).
 """
 
 from __future__ import annotations
@@ -68,12 +71,34 @@ def available_backends() -> list[str]:
     return [b.name for b in BACKENDS if _installed(b)]
 
 
-def _resolve(backend: str) -> BackendInfo:
-    if backend == "auto":
-        for b in BACKENDS:
-            if _installed(b):
-                return b
+def _auto(batch: int, options: dict[str, Any]) -> BackendInfo:
+    """Pick the backend ``"auto"`` means for a batch of ``batch`` same-structure problems.
+
+    The registry order, with two exceptions so that the first answer comes at once: the native
+    backend is ranked below Clarabel when numba is missing (its numpy engine is slower than
+    Clarabel), and single problems or small batches go to Clarabel until the native kernel
+    they need is compiled and in numba's cache (:func:`.native.kernel_ready`; compiling takes
+    about 20 s once per machine). A batch of at least ``native.SMALL_BATCH`` problems goes to
+    the native backend and compiles it (saying so in one log line). With backend options the
+    registry order holds (the options belong to the first installed backend).
+    """
+    have = [b for b in BACKENDS if _installed(b)]
+    if not have:
         raise MissingExtraError("clarabel", "socp", "solving a grasp problem")
+    if options or have[0].name != "native" or len(have) == 1:
+        return have[0]
+    from . import native
+
+    if not native.numba_available():
+        return have[1]
+    if batch >= native.SMALL_BATCH or native.kernel_ready(1):
+        return have[0]
+    return have[1]
+
+
+def _resolve(backend: str, batch: int = 1, options: dict[str, Any] | None = None) -> BackendInfo:
+    if backend == "auto":
+        return _auto(batch, options or {})
     info = _BY_NAME.get(backend) if isinstance(backend, str) else None
     if info is None:
         raise BackendNotAvailableError(backend, available_backends(), list(_BY_NAME))
@@ -101,7 +126,7 @@ def make_solver(problem: GraspProblem, backend: str = "auto", **options: Any) ->
         Call ``.solve(p)`` with problems of the same structure; only numbers change.
     """
     require_problem(problem)
-    info = _resolve(backend)
+    info = _resolve(backend, 1, options)
     cls = getattr(importlib.import_module(info.module), info.cls)
     solver: ReusableSolver = cls(problem, **options)
     return solver
@@ -144,7 +169,8 @@ def solve_many(problems: Iterable[GraspProblem], backend: str = "auto", **option
         groups.setdefault(p.structure, []).append(k)
     out: list[Solution | None] = [None] * len(plist)
     for idx in groups.values():
-        solver = make_solver(plist[idx[0]], backend, **options)
+        name = _resolve(backend, len(idx), options).name  # auto: a large batch is worth the native kernel
+        solver = make_solver(plist[idx[0]], name, **options)
         for k, sol in zip(idx, solver.solve_batch([plist[k] for k in idx]), strict=True):
             out[k] = sol
     return [s for s in out if s is not None]

@@ -38,6 +38,7 @@ and refinement settings, ``warm_start_shift`` and ``engine`` (``"auto"``, ``"num
 from __future__ import annotations
 
 import importlib.util
+import logging
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -55,6 +56,8 @@ from ._interpret import interpret
 from ._ipm_symbolic import KKTPattern, kkt_pattern
 
 __all__ = ["DEFAULTS", "NativeResult", "NativeSolver", "STATUS_NAMES"]
+
+_log = logging.getLogger("graspopt")
 
 #: status code -> name (Clarabel's names)
 STATUS_NAMES = (
@@ -126,6 +129,30 @@ _SETTING_KEYS = [k for k in DEFAULTS if k not in ("engine", "lanes")]
 def numba_available() -> bool:
     """Whether the compiled engine can be used (numba installed), checked without importing it."""
     return importlib.util.find_spec("numba") is not None
+
+
+_READY: set[int] = set()  # lane counts whose kernel this process has loaded or compiled
+
+
+def kernel_ready(lanes: int) -> bool:
+    """Whether the kernel variant for ``lanes`` lanes can run without compiling first.
+
+    True when this process already ran it, or when numba's cache holds a compiled entry for
+    it whose source is current (numba's own index; the entry's CPU target is not compared, so
+    a cache shared with another kind of machine may still compile once).
+    """
+    if lanes in _READY:
+        return True
+    if not numba_available():
+        return False
+    from . import _ipm_kernel as kern
+
+    try:
+        disp: Any = kern.solve_batch
+        index = disp._cache._cache_file._load_index()  # numba's cache index: {(signature, target): ...}
+    except Exception:  # noqa: BLE001 - an unreadable cache only means "not ready"
+        return False
+    return any(getattr(key[0][0], "count", None) == lanes for key in index if isinstance(key, tuple) and key)
 
 
 @dataclass(frozen=True)
@@ -334,6 +361,12 @@ class NativeSolver(ReusableSolver):
             from . import _ipm_kernel as kern
 
             lanes = 1 if B < SMALL_BATCH else int(self.options["lanes"])
+            if lanes not in _READY and not kernel_ready(lanes):
+                _log.warning(
+                    "graspopt: compiling the native solver once for this machine (%d-lane kernel, about 20 s; "
+                    "cached for later runs)",
+                    lanes,
+                )
             kern.solve_batch(
                 (0,) * lanes,
                 pat.dims, pat.soc_start, pat.soc_dim, pat.prog.rows, pat.prog.cols, pat.Kp, pat.Ki, pat.perm,
@@ -341,6 +374,7 @@ class NativeSolver(ReusableSolver):
                 pat.rp_i, pat.rp_pos, pat.prog.q, A_vals, b, p_diag, settings, warm, X0, S0, Z0, out_x, out_s,
                 out_z, tau, kappa, status, iters, info,
             )  # fmt: skip
+            _READY.add(lanes)
         else:
             from . import _ipm_numpy
 
