@@ -16,6 +16,7 @@ Examples
 """
 
 from .backends import BACKENDS, available_backends, make_solver, solve, solve_many
+from .batch import BatchResult, GraspBatch
 from .contact import NORMAL_TOLERANCE, Contact, ContactModel, FreeContact, tangent_basis
 from .errors import (
     BackendNotAvailableError,
@@ -88,6 +89,8 @@ __all__ = [
     "support_value",
     "tangent_basis",
     "verify_certificate",
+    "BatchResult",
+    "GraspBatch",
 ]
 
 __version__ = "0.1.0"

@@ -70,9 +70,33 @@ def _vec3(field_name: str, value: ArrayLike) -> NDArray[np.float64]:
     return a
 
 
+def row_norms(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Euclidean norms of the last axis, shape ``a.shape[:-1]``.
+
+    The one formula every contact frame is built with, for single contacts and batches alike,
+    so that a :class:`~graspopt.GraspBatch` row and the equivalent :class:`Contact` give the
+    same bits.
+    """
+    return np.sqrt((a * a).sum(axis=-1))
+
+
+def tangent_frames(normals: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Frames ``[n, t1, t2]`` (columns) for unit normals of shape (..., 3): shape (..., 3, 3).
+
+    ``t1`` is built from the world axis least aligned with ``n`` (see :func:`tangent_basis`).
+    """
+    n = np.asarray(normals, dtype=float)
+    axis = np.eye(3)[np.argmin(np.abs(n), axis=-1)]
+    t1 = np.cross(n, axis)
+    t1 = t1 / row_norms(t1)[..., None]
+    t2 = np.cross(n, t1)
+    return np.stack([n, t1, t2], axis=-1)
+
+
 def _unit(field_name: str, value: ArrayLike) -> NDArray[np.float64]:
     a = _vec3(field_name, value)
-    norm = float(np.linalg.norm(a))
+    x, y, z = float(a[0]), float(a[1]), float(a[2])
+    norm = math.sqrt(x * x + y * y + z * z)  # row_norms' operations on one vector
     if abs(norm - 1.0) > NORMAL_TOLERANCE:
         raise ParameterError(
             field_name,
@@ -105,12 +129,16 @@ def tangent_basis(n: ArrayLike) -> NDArray[np.float64]:
     deterministic function of ``n`` away from the switching directions.
     """
     nv = np.asarray(n, dtype=float)
-    axis = np.zeros(3)
-    axis[int(np.argmin(np.abs(nv)))] = 1.0
-    t1 = np.cross(nv, axis)
-    t1 /= np.linalg.norm(t1)
-    t2 = np.cross(nv, t1)
-    return np.column_stack([nv, t1, t2])
+    # the same operations as tangent_frames, in the same order, on Python floats (IEEE doubles:
+    # the same bits, without numpy's per-call overhead on a single vector)
+    n0, n1, n2 = float(nv[0]), float(nv[1]), float(nv[2])
+    k = int(np.argmin(np.abs(nv)))
+    a0, a1, a2 = (1.0 if k == 0 else 0.0), (1.0 if k == 1 else 0.0), (1.0 if k == 2 else 0.0)
+    t0, t1_, t2_ = n1 * a2 - n2 * a1, n2 * a0 - n0 * a2, n0 * a1 - n1 * a0
+    r = math.sqrt(t0 * t0 + t1_ * t1_ + t2_ * t2_)
+    t0, t1_, t2_ = t0 / r, t1_ / r, t2_ / r
+    u0, u1, u2 = n1 * t2_ - n2 * t1_, n2 * t0 - n0 * t2_, n0 * t1_ - n1 * t0
+    return np.array([[n0, t0, u0], [n1, t1_, u1], [n2, t2_, u2]])
 
 
 @dataclass(frozen=True)

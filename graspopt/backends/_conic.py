@@ -250,27 +250,57 @@ def batch_values(
     mut = np.array([c.mu_t for c in cs]).reshape(B, N)
     fmin = np.array([c.f_min for c in cs]).reshape(B, N)
     fmax = np.array([c.f_max for c in cs]).reshape(B, N)
+    if any(p.free for p in problems):
+        w = np.array([p.required_wrench() for p in problems])
+    else:
+        w = external_wrench(
+            np.array([p.f_ext for p in problems]),
+            np.array([p.r_ext for p in problems]),
+            np.array([p.m_ext for p in problems]),
+        )
+    bud = np.array([p.objective.normal_budget for p in problems])
+    tw = np.array([p.objective.torsion_weight for p in problems])
+    return conic_values(prog, first.structure, frames, pos, mu, mut, fmin, fmax, w, bud, tw)
+
+
+def external_wrench(
+    f_ext: NDArray[np.float64], r_ext: NDArray[np.float64], m_ext: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Return ``w = -(f_e, r_e x f_e + m_e)`` for (B, 3) loads: shape (B, 6) [N, N m]."""
+    return -np.concatenate([f_ext, np.cross(r_ext, f_ext) + m_ext], axis=1)
+
+
+def conic_values(
+    prog: ConicProgram,
+    st: Structure,
+    frames: NDArray[np.float64],
+    pos: NDArray[np.float64],
+    mu: NDArray[np.float64],
+    mut: NDArray[np.float64],
+    fmin: NDArray[np.float64],
+    fmax: NDArray[np.float64],
+    w: NDArray[np.float64],
+    bud: NDArray[np.float64],
+    tw: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``(A_vals, b, p_diag)`` of a batch from its arrays (see :func:`batch_values`).
+
+    ``frames`` (B, N, 3, 3), ``pos`` (B, N, 3) [m], ``mu``, ``mut``, ``fmin``, ``fmax`` (B, N),
+    ``w`` (B, 6) the required wrench, ``bud`` and ``tw`` (B,) the budget and torsion weight.
+    """
+    B = frames.shape[0]
     x, y, z = pos[..., 0, None], pos[..., 1, None], pos[..., 2, None]
     fx, fy, fz = frames[..., 0, :], frames[..., 1, :], frames[..., 2, :]
     blocks = np.concatenate([frames, np.stack([y * fz - z * fy, z * fx - x * fz, x * fy - y * fx], axis=2)], axis=2)
-    nx = first.n_vars
-    G = np.zeros((B, 6, nx))
-    for i, (k, c) in enumerate(zip(first.structure.offsets, first.contacts, strict=True)):
+    G = np.zeros((B, 6, st.n_vars))
+    for i, (k, model) in enumerate(zip(st.offsets, st.models, strict=True)):
         G[:, :, k : k + 3] = blocks[:, i]
-        if c.model.has_torsion:
+        if model.has_torsion:
             G[:, 3:, k + 3] = frames[:, i, :, 0]
     with np.errstate(divide="ignore"):
         imu = np.where(mu > 0, 1.0 / np.where(mu > 0, mu, 1.0), 0.0)
         imut = np.where(mut > 0, 1.0 / np.where(mut > 0, mut, 1.0), 0.0)
     a_src = np.concatenate([G.reshape(B, -1), mu, mut, imu, imut, np.ones((B, 1))], axis=1)
-    if any(p.free for p in problems):
-        w = np.array([p.required_wrench() for p in problems])
-    else:  # w = -(f_e, r_e x f_e + m_e), vectorised
-        fe = np.array([p.f_ext for p in problems])
-        re = np.array([p.r_ext for p in problems])
-        me = np.array([p.m_ext for p in problems])
-        w = -np.concatenate([fe, np.cross(re, fe) + me], axis=1)
-    bud = np.array([p.objective.normal_budget for p in problems])
     b_src = np.concatenate(
         [
             w,
@@ -282,9 +312,9 @@ def batch_values(
         axis=1,
     )
     p_diag = np.zeros((B, prog.n))
-    tw = np.array([p.objective.torsion_weight for p in problems])
     p_diag[:, prog.p_idx] = np.where(prog.p_torsion, 2.0 * tw[:, None], 2.0)
-    return prog.a_coef * a_src[:, prog.a_src], prog.b_coef * b_src[:, prog.b_src], p_diag
+    # np.take gathers columns about 5x faster than fancy indexing (same values)
+    return prog.a_coef * np.take(a_src, prog.a_src, axis=1), prog.b_coef * np.take(b_src, prog.b_src, axis=1), p_diag
 
 
 @dataclass(frozen=True)

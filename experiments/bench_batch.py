@@ -1,0 +1,75 @@
+"""GraspBatch against the other batched paths, side by side in one run (one core).
+
+Set: B problems, 4 soft-elliptic contacts spread around a 30 mm cylinder (+-0.3 rad), random friction, a 0.3 N load
+and a 1 mN m moment (feasible: every row ends "Solved", so no row needs the one-by-one
+interpretation). Paths: ``GraspBatch.solve`` (arrays in, forces out: assembly, kernel and the
+output arrays), the native kernel alone on prepared arrays, ``solve_many`` on GraspProblem
+lists, and reused Clarabel one by one (on the first 1000). Best of 3 rounds each.
+
+Usage: ``python experiments/bench_batch.py [--B 10000]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from datetime import date
+
+import numpy as np
+
+import graspopt as go
+
+
+def make(B: int, seed: int = 0) -> go.GraspBatch:
+    rng = np.random.default_rng(seed)
+    a = np.arange(4) * np.pi / 2 + rng.uniform(-0.3, 0.3, (B, 4))  # fingers around the object
+    z = rng.uniform(-0.02, 0.02, (B, 4))
+    pos = np.stack([0.03 * np.cos(a), 0.03 * np.sin(a), z], -1)
+    nrm = -np.stack([np.cos(a), np.sin(a), 0 * a], -1)
+    return go.GraspBatch(
+        pos, nrm, mu=rng.uniform(0.5, 1.0, (B, 4)), models="soft_elliptic", mu_t=0.003,
+        f_ext=[0, 0, -0.3], m_ext=[0, 0, 0.001],
+    )  # fmt: skip
+
+
+def best(fn, rounds: int = 3) -> float:
+    t = np.inf
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        fn()
+        t = min(t, time.perf_counter() - t0)
+    return t
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--B", type=int, default=10000)
+    B = ap.parse_args().B
+    gb = make(B)
+    probs = gb.problems()
+    native = go.make_solver(probs[0], "native")
+    arrays = native.arrays(probs)
+    gb.solve()  # compile / load outside the timing
+    go.solve_many(probs[:16])
+    first = gb.solve()
+    assert first.ok.all(), "the benchmark set must be feasible"
+    clar = go.make_solver(probs[0], "clarabel")
+    n_cl = min(1000, B)
+    t = {
+        "GraspBatch.solve (arrays -> forces, margins)": best(lambda: (r := gb.solve(), r.forces, r.margins)),
+        "native kernel on prepared arrays": best(lambda: native.solve_arrays(*arrays)),
+        "solve_many (GraspProblem list -> Solutions)": best(lambda: go.solve_many(probs, backend="native")),
+    }
+    t_cl = best(lambda: [clar.solve(p) for p in probs[:n_cl]]) / n_cl
+    print(f"# Batched grasp force optimisation ({date.today()}, {os.cpu_count()} cores, one used), B = {B}\n")
+    print("| path | solves/s | us per solve | vs reused clarabel |")
+    print("|---|---:|---:|---:|")
+    for name, sec in t.items():
+        per = sec / B
+        print(f"| {name} | {1 / per:,.0f} | {1e6 * per:.1f} | {t_cl / per:.1f}x |")
+    print(f"| clarabel reused, one by one | {1 / t_cl:,.0f} | {1e6 * t_cl:.1f} | 1.0x |")
+
+
+if __name__ == "__main__":
+    main()

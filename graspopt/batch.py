@@ -1,0 +1,420 @@
+"""GraspBatch: many grasp force problems of one structure as arrays, solved without per-problem objects.
+
+A sweep over object poses, friction coefficients or loads has its numbers as arrays already;
+building a :class:`~graspopt.GraspProblem` per row and a :class:`~graspopt.Solution` per answer
+costs more than the solve. :class:`GraspBatch` takes the arrays (``B`` problems, ``k`` grasping
+contacts, ``j`` free fingers), checks every number at the boundary (a NaN, a non-unit normal,
+a negative friction coefficient raise :class:`~graspopt.ParameterError` naming the array and
+the first bad row), assembles the conic data in numpy and solves the batch with the native
+backend's kernel; :class:`BatchResult` holds arrays (status codes, objective, world forces,
+torsions, margins, iterations) and :meth:`BatchResult.to_solutions` gives the object view.
+
+The numbers fed to the kernel are bit-identical to those of ``solve_many`` on the equivalent
+problems (:meth:`GraspBatch.problem` builds row ``b``), so the answers are too. Rows the kernel
+did not end with ``Solved`` are interpreted one by one exactly as every backend interprets
+them (residual acceptance, certificate verification, the feasibility re-check).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .contact import NORMAL_TOLERANCE, Contact, ContactModel, FreeContact, row_norms, tangent_frames
+from .errors import ParameterError, ShapeError
+from .problem import GraspProblem, Objective, ObjectiveKind, Structure
+from .solution import FRICTIONLESS_TOL, Solution, Status
+
+__all__ = ["STATUS_CODES", "BatchResult", "GraspBatch"]
+
+#: status code of :attr:`BatchResult.status` -> :class:`~graspopt.Status`
+STATUS_CODES: tuple[Status, ...] = (Status.OPTIMAL, Status.INFEASIBLE, Status.UNBOUNDED, Status.NUMERICAL_FAILURE)
+_CODE = {s: i for i, s in enumerate(STATUS_CODES)}
+
+
+def _array(
+    name: str, value: ArrayLike, shape: tuple[int, ...], low: float | None = None, inf_ok: bool = False
+) -> NDArray[np.float64]:
+    """Return ``value`` as a float array broadcast to ``shape``; every entry checked."""
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError(name, type(value).__name__, f"a real array broadcastable to {shape}") from None
+    try:
+        a = np.broadcast_to(a, shape)
+    except ValueError:
+        raise ShapeError(name, f"array of shape {a.shape}", f"shape {shape} (or broadcastable to it)") from None
+    bad = np.isnan(a) | (np.isinf(a) & (not inf_ok or a < 0))
+    if low is not None:
+        bad |= a < low
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        allowed = ("a finite real" if not inf_ok else "a real or inf") + (f" >= {low}" if low is not None else "")
+        raise ParameterError(f"{name}{list(idx)}", float(a[idx]), allowed)
+    return a
+
+
+def _units(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    a = _array(name, value, shape)
+    norm = row_norms(a)
+    off = np.abs(norm - 1.0) > NORMAL_TOLERANCE
+    if off.any():
+        idx = tuple(int(i) for i in np.argwhere(off)[0])
+        raise ParameterError(
+            f"{name}{list(idx)}", a[idx].tolist(), f"a unit vector (|n| within {NORMAL_TOLERANCE} of 1)"
+        )
+    return a / norm[..., None]
+
+
+@dataclass(frozen=True, eq=False)
+class GraspBatch:
+    """``B`` grasp force problems of one structure, given as arrays (SI units).
+
+    Parameters
+    ----------
+    positions : array_like, shape (B, k, 3)
+        Contact points ``r_i`` [m] relative to the object reference point.
+    normals : array_like, shape (B, k, 3) or broadcastable
+        Inward unit normals.
+    mu : array_like, shape (B, k) or broadcastable
+        Friction coefficients (>= 0; > 0 for ``soft_elliptic``).
+    models : str or sequence of k str
+        Contact model of each contact (the same in every row): ``point``, ``soft_linear``,
+        ``soft_elliptic``.
+    mu_t : array_like, shape (B, k) or broadcastable
+        Torsional friction [m] (default 0; > 0 for ``soft_elliptic``).
+    f_min, f_max : array_like, shape (B, k) or broadcastable
+        Normal-force bounds [N] (defaults 0 and inf). Which contacts have a finite ``f_max`` is
+        part of the structure: it must be the same in every row.
+    f_ext, r_ext, m_ext : array_like, shape (B, 3) or broadcastable
+        External force [N], its point of application [m] and external moment [N m].
+    free_positions, free_forces : array_like, shape (B, j, 3), optional
+        Free fingers: points [m] and given forces [N].
+    free_torsions : array_like, shape (B, j), optional
+        Given torsional moments [N m] about ``free_normals`` (default 0).
+    free_normals : array_like, shape (B, j, 3), optional
+        Unit directions of the free torsions (default +z).
+    objective : Objective
+        One objective for the whole batch (default minimum total normal force).
+    """
+
+    positions: ArrayLike
+    normals: ArrayLike
+    mu: ArrayLike = 0.5
+    models: str | Sequence[str] = "point"
+    mu_t: ArrayLike = 0.0
+    f_min: ArrayLike = 0.0
+    f_max: ArrayLike = math.inf
+    f_ext: ArrayLike = (0.0, 0.0, 0.0)
+    r_ext: ArrayLike = (0.0, 0.0, 0.0)
+    m_ext: ArrayLike = (0.0, 0.0, 0.0)
+    free_positions: ArrayLike | None = None
+    free_forces: ArrayLike | None = None
+    free_torsions: ArrayLike = 0.0
+    free_normals: ArrayLike = (0.0, 0.0, 1.0)
+    objective: Objective = field(default_factory=Objective.min_normal)
+    structure: Structure = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        pos = _array("positions", self.positions, np.shape(self.positions))
+        if pos.ndim != 3 or pos.shape[2] != 3 or pos.shape[0] < 1 or pos.shape[1] < 1:
+            raise ShapeError("positions", f"array of shape {pos.shape}", "shape (B, k, 3) with B, k >= 1")
+        B, k = pos.shape[:2]
+        s(self, "positions", np.ascontiguousarray(pos))
+        s(self, "normals", _units("normals", self.normals, (B, k, 3)))
+        names = [self.models] * k if isinstance(self.models, str) else list(self.models)
+        if len(names) != k:
+            raise ShapeError("models", names, f"one model per contact ({k})")
+        try:
+            models = tuple(ContactModel(m) for m in names)
+        except ValueError:
+            raise ParameterError("models", names, f"each one of {[m.value for m in ContactModel]}") from None
+        s(self, "models", models)
+        mu = _array("mu", self.mu, (B, k), low=0.0)
+        mut = _array("mu_t", self.mu_t, (B, k), low=0.0)
+        ell = np.array([m is ContactModel.SOFT_ELLIPTIC for m in models])
+        for name, arr in (("mu", mu), ("mu_t", mut)):
+            zero = (arr <= 0.0) & ell
+            if zero.any():
+                idx = tuple(int(i) for i in np.argwhere(zero)[0])
+                raise ParameterError(f"{name}{list(idx)}", float(arr[idx]), "> 0 for the soft_elliptic model")
+        s(self, "mu", mu)
+        s(self, "mu_t", mut)
+        fmin = _array("f_min", self.f_min, (B, k), low=0.0)
+        fmax = _array("f_max", self.f_max, (B, k), low=0.0, inf_ok=True)
+        below = fmax < fmin
+        if below.any():
+            idx = tuple(int(i) for i in np.argwhere(below)[0])
+            raise ParameterError(f"f_max{list(idx)}", float(fmax[idx]), f">= f_min = {fmin[idx]}")
+        upper = np.isfinite(fmax)
+        mixed = upper.any(axis=0) & ~upper.all(axis=0)
+        if mixed.any():
+            i = int(np.flatnonzero(mixed)[0])
+            raise ParameterError(
+                f"f_max[:, {i}]",
+                "finite in some rows, inf in others",
+                "the same finiteness in every row (it fixes the structure)",
+            )
+        s(self, "f_min", fmin)
+        s(self, "f_max", fmax)
+        for name in ("f_ext", "r_ext", "m_ext"):
+            s(self, name, _array(name, getattr(self, name), (B, 3)))
+        if (self.free_positions is None) != (self.free_forces is None):
+            raise ParameterError("free_positions / free_forces", "one given", "both or neither")
+        if self.free_positions is not None:
+            fp = _array("free_positions", self.free_positions, np.shape(self.free_positions))
+            if fp.ndim != 3 or fp.shape[0] != B or fp.shape[2] != 3:
+                raise ShapeError("free_positions", f"array of shape {fp.shape}", f"shape ({B}, j, 3)")
+            j = fp.shape[1]
+            s(self, "free_positions", fp)
+            forces: Any = self.free_forces
+            s(self, "free_forces", _array("free_forces", forces, (B, j, 3)))
+            s(self, "free_torsions", _array("free_torsions", self.free_torsions, (B, j)))
+            s(self, "free_normals", _units("free_normals", self.free_normals, (B, j, 3)))
+        if not isinstance(self.objective, Objective):
+            raise ParameterError("objective", type(self.objective).__name__, "an Objective")
+        s(
+            self,
+            "structure",
+            Structure(
+                models,
+                tuple(bool(u) for u in upper[0]),
+                self.objective.kind,
+                self.objective.kind is ObjectiveKind.MAX_MARGIN and math.isfinite(self.objective.normal_budget),
+            ),
+        )
+
+    # ------------------------------------------------------------------ views
+    def __len__(self) -> int:
+        """Return the number of problems ``B``."""
+        return int(np.shape(self.positions)[0])
+
+    @property
+    def n_free(self) -> int:
+        """Number of free fingers ``j``."""
+        return 0 if self.free_positions is None else int(np.shape(self.free_positions)[1])
+
+    def problem(self, b: int) -> GraspProblem:
+        """Row ``b`` as a :class:`~graspopt.GraspProblem` (for other backends and checks)."""
+        pos, nrm = np.asarray(self.positions), np.asarray(self.normals)
+        mu, mut = np.asarray(self.mu), np.asarray(self.mu_t)
+        fmin, fmax = np.asarray(self.f_min), np.asarray(self.f_max)
+        cs = [
+            Contact(pos[b, i], nrm[b, i], float(mu[b, i]), m, float(mut[b, i]), float(fmin[b, i]), float(fmax[b, i]))
+            for i, m in enumerate(self.structure.models)
+        ]
+        free = []
+        if self.free_positions is not None:
+            fp, ff = np.asarray(self.free_positions), np.asarray(self.free_forces)
+            ft, fn = np.asarray(self.free_torsions), np.asarray(self.free_normals)
+            free = [FreeContact(fp[b, q], ff[b, q], float(ft[b, q]), fn[b, q]) for q in range(self.n_free)]
+        e = (np.asarray(self.f_ext)[b], np.asarray(self.r_ext)[b], np.asarray(self.m_ext)[b])
+        return GraspProblem(tuple(cs), tuple(free), f_ext=e[0], r_ext=e[1], m_ext=e[2], objective=self.objective)
+
+    def problems(self) -> list[GraspProblem]:
+        """Every row as a :class:`~graspopt.GraspProblem` (slow: one object per row)."""
+        return [self.problem(b) for b in range(len(self))]
+
+    def frames(self) -> NDArray[np.float64]:
+        """Contact frames ``[n, t1, t2]`` (columns), shape (B, k, 3, 3)."""
+        return tangent_frames(np.asarray(self.normals))
+
+    def required_wrench(self) -> NDArray[np.float64]:
+        """Right-hand sides ``w`` of ``G x = w`` (Eqs 8-9), shape (B, 6) [N, N m]."""
+        from .backends._conic import external_wrench
+
+        w = external_wrench(np.asarray(self.f_ext), np.asarray(self.r_ext), np.asarray(self.m_ext))
+        if self.free_positions is not None:
+            fp, ff = np.asarray(self.free_positions), np.asarray(self.free_forces)
+            ft, fn = np.asarray(self.free_torsions), np.asarray(self.free_normals)
+            for q in range(self.n_free):  # in order, as GraspProblem.required_wrench subtracts them
+                w -= np.concatenate([ff[:, q], np.cross(fp[:, q], ff[:, q]) + ft[:, q, None] * fn[:, q]], axis=1)
+        return w
+
+    def conic_arrays(
+        self, frames: NDArray[np.float64] | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(A_vals (B, nnz), b (B, m), p_diag (B, n))`` for the native kernel (see ``NativeSolver.arrays``)."""
+        from .backends._conic import conic_values, program
+
+        B = len(self)
+        obj = self.objective
+        return conic_values(
+            program(self.structure),
+            self.structure,
+            self.frames() if frames is None else frames,
+            np.asarray(self.positions),
+            np.asarray(self.mu),
+            np.asarray(self.mu_t),
+            np.asarray(self.f_min),
+            np.asarray(self.f_max),
+            self.required_wrench(),
+            np.full(B, obj.normal_budget),
+            np.full(B, obj.torsion_weight),
+        )
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, **options: Any) -> BatchResult:
+        """Solve every row with the native backend (``options`` as for ``make_solver(p, "native")``)."""
+        from .backends.native import STATUS_NAMES, NativeSolver
+
+        t0 = time.perf_counter()
+        solver = NativeSolver(self.problem(0), **options)
+        frames = self.frames()
+        res = solver.solve_arrays(*self.conic_arrays(frames))
+        B, nx = len(self), self.structure.n_vars
+        status = np.full(B, _CODE[Status.NUMERICAL_FAILURE], np.int8)
+        x = np.full((B, nx), np.nan)
+        solved = res.status == 0  # "Solved": optimal as every backend reads it
+        tau = res.tau[solved, None]
+        x[solved] = res.x[solved, :nx] / tau
+        status[solved] = _CODE[Status.OPTIMAL]
+        special: dict[int, Solution] = {}
+        for b in np.flatnonzero(~solved):  # rare: interpreted one by one, as solve_many does
+            sol = solver._solution(self.problem(int(b)), res, int(b), 0.0)
+            special[int(b)] = sol
+            status[b] = _CODE[sol.status]
+            if sol.ok:
+                x[b] = sol.x
+        raw = [STATUS_NAMES[c] for c in res.status.tolist()]
+        for row, sol in special.items():
+            raw[row] = sol.raw_status
+        return BatchResult(self, frames, status, x, res.iterations.copy(), raw, special, time.perf_counter() - t0)
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """Answers of a :class:`GraspBatch`, as arrays (NaN where a row is not optimal).
+
+    Attributes
+    ----------
+    batch : GraspBatch
+        The problems.
+    status : ndarray of int8, shape (B,)
+        Index into :data:`STATUS_CODES` (0 optimal, 1 infeasible, 2 unbounded, 3 numerical failure).
+    x : ndarray, shape (B, n_vars)
+        Stacked local unknowns ``(f_n, f_t1, f_t2[, s])`` per contact.
+    iterations : ndarray of int, shape (B,)
+        Interior-point iterations.
+    raw_status : list of str
+        The solver's own status of each row.
+    seconds : float
+        Wall time of :meth:`GraspBatch.solve` [s] (assembly, kernel, interpretation).
+    """
+
+    batch: GraspBatch
+    frames: NDArray[np.float64] = field(repr=False)
+    status: NDArray[np.int8]
+    x: NDArray[np.float64] = field(repr=False)
+    iterations: NDArray[np.int64] = field(repr=False)
+    raw_status: list[str] = field(repr=False)
+    _special: dict[int, Solution] = field(repr=False)
+    seconds: float
+
+    @property
+    def ok(self) -> NDArray[np.bool_]:
+        """Mask of the optimal rows, shape (B,)."""
+        return self.status == 0
+
+    @property
+    def statuses(self) -> list[Status]:
+        """Status of each row."""
+        return [STATUS_CODES[int(c)] for c in self.status]
+
+    def _split(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        B, k = self.x.shape[0], len(self.batch.models)
+        local = np.empty((B, k, 3))
+        tor = np.zeros((B, k))
+        for i, (off, m) in enumerate(zip(self.batch.structure.offsets, self.batch.structure.models, strict=True)):
+            local[:, i] = self.x[:, off : off + 3]
+            if m.has_torsion:
+                tor[:, i] = self.x[:, off + 3]
+        return local, tor
+
+    @property
+    def local(self) -> NDArray[np.float64]:
+        """``(f_n, f_t1, f_t2)`` in each contact frame [N], shape (B, k, 3)."""
+        return self._split()[0]
+
+    @property
+    def torsions(self) -> NDArray[np.float64]:
+        """Torsional moments [N m], shape (B, k) (0 for point contacts)."""
+        return self._split()[1]
+
+    @property
+    def normal(self) -> NDArray[np.float64]:
+        """Normal forces [N], shape (B, k)."""
+        return self.local[..., 0]
+
+    @property
+    def forces(self) -> NDArray[np.float64]:
+        """Contact forces in the world frame [N], shape (B, k, 3)."""
+        return np.einsum("bkij,bkj->bki", self.frames, self.local)
+
+    @property
+    def margins(self) -> NDArray[np.float64]:
+        """Friction margins ``f_n - f_req`` [N], shape (B, k) (as :func:`~graspopt.friction_margins`)."""
+        local, tor = self._split()
+        fn = local[..., 0]
+        ft = row_norms(local[..., 1:])
+        mu, mut = np.asarray(self.batch.mu), np.asarray(self.batch.mu_t)
+
+        def ratio(num: NDArray[np.float64], coef: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.float64]:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                zero_ok = np.where(num <= FRICTIONLESS_TOL * (1.0 + np.abs(f)), 0.0, np.inf)
+                return np.where(coef > 0, num / np.where(coef > 0, coef, 1.0), zero_ok)
+
+        req = np.empty_like(fn)
+        for i, m in enumerate(self.batch.structure.models):
+            if m is ContactModel.POINT:
+                req[:, i] = ratio(ft[:, i], mu[:, i], fn[:, i])
+            elif m is ContactModel.SOFT_LINEAR:
+                req[:, i] = np.maximum(
+                    ratio(ft[:, i], mu[:, i], fn[:, i]), ratio(np.abs(tor[:, i]), mut[:, i], fn[:, i])
+                )
+            else:
+                req[:, i] = np.hypot(ft[:, i] / mu[:, i], tor[:, i] / mut[:, i])
+        return fn - req
+
+    @property
+    def objective(self) -> NDArray[np.float64]:
+        """Objective of each row in the problem's units (``max_margin``: the margin [N]); NaN unless optimal."""
+        obj = self.batch.objective
+        local, tor = self._split()
+        if obj.kind is ObjectiveKind.MIN_NORMAL:
+            val = local[..., 0].sum(axis=1)
+        elif obj.kind is ObjectiveKind.MIN_SQUARED:
+            val = (local**2).sum(axis=(1, 2)) + obj.torsion_weight * (tor**2).sum(axis=1)
+        elif obj.kind is ObjectiveKind.MAX_MARGIN:
+            val = self.margins.min(axis=1)
+        else:
+            val = np.zeros(len(self.status))
+        return np.where(self.ok, val, np.nan)
+
+    def to_solutions(self) -> list[Solution]:
+        """One :class:`~graspopt.Solution` per row (builds the row's problem: the slow, object view)."""
+        each = self.seconds / max(1, len(self.status))
+        out = []
+        for b in range(len(self.status)):
+            if b in self._special:
+                out.append(self._special[b])
+                continue
+            out.append(
+                Solution.from_x(
+                    self.batch.problem(b),
+                    self.x[b] if self.status[b] == 0 else None,
+                    STATUS_CODES[int(self.status[b])],
+                    "native",
+                    solve_time=each,
+                    iterations=int(self.iterations[b]),
+                    raw_status=self.raw_status[b],
+                )
+            )
+        return out
