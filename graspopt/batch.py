@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from .contact import NORMAL_TOLERANCE, Contact, ContactModel, FreeContact, row_norms, tangent_frames
 from .errors import ParameterError, ShapeError
 from .problem import GraspProblem, Objective, ObjectiveKind, Structure
-from .solution import FRICTIONLESS_TOL, Solution, Status
+from .solution import FRICTIONLESS_TOL, Certificate, Solution, Status
 
 __all__ = ["STATUS_CODES", "BatchResult", "GraspBatch"]
 
@@ -277,16 +277,70 @@ class GraspBatch:
         x[solved] = res.x[solved, :nx] / tau
         status[solved] = _CODE[Status.OPTIMAL]
         special: dict[int, Solution] = {}
-        for b in np.flatnonzero(~solved):  # rare: interpreted one by one, as solve_many does
-            sol = solver._solution(self.problem(int(b)), res, int(b), 0.0)
-            special[int(b)] = sol
-            status[b] = _CODE[sol.status]
+        certs = self._clear_certificates(res, ~solved, frames)
+        for row in certs:
+            status[row] = _CODE[Status.INFEASIBLE]
+        for row in np.flatnonzero(~solved).tolist():  # the rest: one by one, as solve_many does
+            if row in certs:
+                continue
+            sol = solver._solution(self.problem(row), res, row, 0.0)
+            special[row] = sol
+            status[row] = _CODE[sol.status]
             if sol.ok:
-                x[b] = sol.x
+                x[row] = sol.x
         raw = [STATUS_NAMES[c] for c in res.status.tolist()]
         for row, sol in special.items():
             raw[row] = sol.raw_status
-        return BatchResult(self, frames, status, x, res.iterations.copy(), raw, special, time.perf_counter() - t0)
+        return BatchResult(
+            self, frames, status, x, res.iterations.copy(), raw, special, certs, time.perf_counter() - t0
+        )
+
+    def _clear_certificates(
+        self, res: Any, rows: NDArray[np.bool_], frames: NDArray[np.float64]
+    ) -> dict[int, tuple[NDArray[np.float64], float]]:
+        """Rows whose equilibrium multipliers clearly prove infeasibility, checked vectorised.
+
+        The same test as :func:`~graspopt.verify_certificate` (unit direction ``y``, dual-cone
+        coefficients accepted to ``tol``, support value against ``y . w``), but a row is taken
+        only when its gap exceeds twice the tolerance: borderline rows are left to the exact
+        one-by-one check, so the verdicts are those of every backend.
+        """
+        from .backends._conic import grasp_matrices
+        from .backends._interpret import _MAYBE_INFEASIBLE
+        from .backends.native import STATUS_NAMES
+
+        maybe = np.array([STATUS_NAMES.index(n) for n in _MAYBE_INFEASIBLE])
+        obj = self.objective
+        idx = np.flatnonzero(rows & np.isin(res.status, maybe) & np.isfinite(res.z[:, :6]).all(1))
+        if idx.size == 0 or (obj.kind is ObjectiveKind.MAX_MARGIN and math.isfinite(obj.normal_budget)):
+            return {}
+        tol = 1e-7
+        y = res.z[idx, :6]
+        nrm = row_norms(y)
+        keep = nrm > 0
+        idx, y = idx[keep], y[keep] / nrm[keep, None]
+        G = grasp_matrices(self.structure, frames[idx], np.asarray(self.positions)[idx])
+        g = np.einsum("bri,br->bi", G, y)  # G^T y, stacked like the unknowns
+        mu, mut = np.asarray(self.mu)[idx], np.asarray(self.mu_t)[idx]
+        c = np.empty((idx.size, len(self.structure.models)))
+        for i, (k, m) in enumerate(zip(self.structure.offsets, self.structure.models, strict=True)):
+            gn, gt = g[:, k], row_norms(g[:, k + 1 : k + 3])
+            if m is ContactModel.POINT:
+                c[:, i] = gn - mu[:, i] * gt
+            elif m is ContactModel.SOFT_LINEAR:
+                c[:, i] = gn - mu[:, i] * gt - mut[:, i] * np.abs(g[:, k + 3])
+            else:
+                c[:, i] = gn - np.hypot(mu[:, i] * gt, mut[:, i] * g[:, k + 3])
+        c = np.where((c < 0) & (c >= -tol), 0.0, c)
+        lo, hi = np.asarray(self.f_min)[idx], np.asarray(self.f_max)[idx]
+        neg = c < 0
+        with np.errstate(invalid="ignore"):
+            support = (c * lo).sum(1) + np.where(neg, c * (hi - lo), 0.0).sum(1)
+        support = np.where((neg & np.isinf(hi)).any(1), -np.inf, support)
+        w = self.required_wrench()[idx]
+        gap = support - np.einsum("bi,bi->b", y, w)
+        clear = gap > 2.0 * tol * (1.0 + row_norms(w))
+        return {int(b): (y[j], float(gap[j])) for j, b in enumerate(idx) if clear[j]}
 
 
 @dataclass(frozen=True, eq=False)
@@ -316,6 +370,7 @@ class BatchResult:
     iterations: NDArray[np.int64] = field(repr=False)
     raw_status: list[str] = field(repr=False)
     _special: dict[int, Solution] = field(repr=False)
+    _certificates: dict[int, tuple[NDArray[np.float64], float]] = field(repr=False)
     seconds: float
 
     @property
@@ -406,6 +461,10 @@ class BatchResult:
             if b in self._special:
                 out.append(self._special[b])
                 continue
+            cert = None
+            if b in self._certificates:
+                y, gap = self._certificates[b]
+                cert = Certificate(y, gap, True)
             out.append(
                 Solution.from_x(
                     self.batch.problem(b),
@@ -415,6 +474,7 @@ class BatchResult:
                     solve_time=each,
                     iterations=int(self.iterations[b]),
                     raw_status=self.raw_status[b],
+                    certificate=cert,
                 )
             )
         return out

@@ -270,6 +270,19 @@ def external_wrench(
     return -np.concatenate([f_ext, np.cross(r_ext, f_ext) + m_ext], axis=1)
 
 
+def grasp_matrices(st: Structure, frames: NDArray[np.float64], pos: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Grasp matrices ``G`` (B, 6, n_vars) of a batch: ``frames`` (B, N, 3, 3), ``pos`` (B, N, 3) [m]."""
+    x, y, z = pos[..., 0, None], pos[..., 1, None], pos[..., 2, None]
+    fx, fy, fz = frames[..., 0, :], frames[..., 1, :], frames[..., 2, :]
+    blocks = np.concatenate([frames, np.stack([y * fz - z * fy, z * fx - x * fz, x * fy - y * fx], axis=2)], axis=2)
+    G = np.zeros((frames.shape[0], 6, st.n_vars))
+    for i, (k, model) in enumerate(zip(st.offsets, st.models, strict=True)):
+        G[:, :, k : k + 3] = blocks[:, i]
+        if model.has_torsion:
+            G[:, 3:, k + 3] = frames[:, i, :, 0]
+    return G
+
+
 def conic_values(
     prog: ConicProgram,
     st: Structure,
@@ -289,14 +302,7 @@ def conic_values(
     ``w`` (B, 6) the required wrench, ``bud`` and ``tw`` (B,) the budget and torsion weight.
     """
     B = frames.shape[0]
-    x, y, z = pos[..., 0, None], pos[..., 1, None], pos[..., 2, None]
-    fx, fy, fz = frames[..., 0, :], frames[..., 1, :], frames[..., 2, :]
-    blocks = np.concatenate([frames, np.stack([y * fz - z * fy, z * fx - x * fz, x * fy - y * fx], axis=2)], axis=2)
-    G = np.zeros((B, 6, st.n_vars))
-    for i, (k, model) in enumerate(zip(st.offsets, st.models, strict=True)):
-        G[:, :, k : k + 3] = blocks[:, i]
-        if model.has_torsion:
-            G[:, 3:, k + 3] = frames[:, i, :, 0]
+    G = grasp_matrices(st, frames, pos)
     with np.errstate(divide="ignore"):
         imu = np.where(mu > 0, 1.0 / np.where(mu > 0, mu, 1.0), 0.0)
         imut = np.where(mut > 0, 1.0 / np.where(mut > 0, mut, 1.0), 0.0)

@@ -109,3 +109,21 @@ def test_every_array_is_checked_at_the_boundary():
         go.GraspBatch(pos[0], nrm[0])
     with pytest.raises(go.ParameterError, match="free"):
         go.GraspBatch(pos, nrm, free_positions=np.zeros((5, 1, 3)))
+
+
+@pytest.mark.parametrize("model", ["point", "soft_linear", "soft_elliptic"])
+def test_infeasible_rows_are_proven_like_every_backend(model):
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(8)
+    gb = cylinder_batch(rng, 80, 3, model, load=40.0, fmax=1.0)  # many rows cannot carry the load
+    res = gb.solve()
+    sols = go.solve_many(gb.problems(), backend="native")
+    assert [s.status for s in sols] == res.statuses
+    infeasible = [b for b, s in enumerate(sols) if s.status is go.Status.INFEASIBLE]
+    assert len(infeasible) > 20
+    assert len(res._certificates) > 0  # most were proven by the vectorised check
+    back = res.to_solutions()
+    for b in infeasible:
+        assert back[b].certificate.verified
+        np.testing.assert_allclose(back[b].certificate.direction, sols[b].certificate.direction, atol=1e-12)
+        assert back[b].certificate.gap == pytest.approx(sols[b].certificate.gap, rel=1e-9, abs=1e-12)
