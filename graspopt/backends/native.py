@@ -15,18 +15,21 @@ at 1e-8 the margin was seen up to 4e-5 short on degenerate two-contact problems,
 too). Every problem starts from ``x = 0, s = z = e`` (where the scaling is the identity), so it
 takes its first step in the pass that loads it.
 
-What makes it fast:
+This module is the adapter: option checks, the boundary checks of every row, the retry of
+unclean answers, and Solutions through the shared :func:`._interpret.interpret`. The method
+itself lives in :mod:`graspopt.ipm`. What makes it fast:
 
-* everything about the structure is computed once (:func:`._ipm_symbolic.kkt_pattern`):
+* everything about the structure is computed once (:func:`graspopt.ipm.symbolic.kkt_pattern`):
   the elimination order (inequality rows, force unknowns, then the six equilibrium rows),
   the sparse LDL' pattern and where each number goes;
 * a batch of ``B`` problems is one call of a compiled kernel (numba,
-  :mod:`._ipm_kernel`) that loops over the problems (batch outside, iterations inside:
-  problems stop after different numbers of iterations) and allocates nothing per problem;
+  :mod:`graspopt.ipm.kernel`) that keeps 64 problems in SIMD lanes (batch inside) and refills
+  a lane as soon as its problem ends; single problems and batches under :data:`SMALL_BATCH`
+  use the kernel compiled for one lane;
 * the numbers of a batch are gathered vectorised (:func:`._conic.batch_values`).
 
-Without numba, a vectorised numpy implementation of the same iteration (:mod:`._ipm_numpy`,
-dense KKT solves over the whole batch) is used.
+Without numba, a vectorised numpy implementation of the same iteration
+(:mod:`graspopt.ipm.numpy_engine`, dense KKT solves over the whole batch) is used.
 
 Options (``make_solver(p, "native", **options)``): ``max_iter``, ``tol_gap_abs``,
 ``tol_gap_rel``, ``tol_feas``, ``tol_infeas_abs``, ``tol_infeas_rel``, ``tol_ktratio`` and
@@ -48,61 +51,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MissingExtraError, ParameterError
+from ..ipm.settings import DEFAULTS, INVALID_DATA, SETTING_KEYS, STATUS_NAMES
+from ..ipm.symbolic import KKTPattern, kkt_pattern
 from ..problem import GraspProblem, ObjectiveKind
 from ..solution import Solution
 from ._base import ReusableSolver, check_options
 from ._conic import assemble, batch_values
 from ._interpret import interpret
-from ._ipm_symbolic import KKTPattern, kkt_pattern
 
 __all__ = ["DEFAULTS", "NativeResult", "NativeSolver", "STATUS_NAMES"]
 
 _log = logging.getLogger("graspopt")
 
-#: status code -> name (Clarabel's names)
-STATUS_NAMES = (
-    "Solved",
-    "PrimalInfeasible",
-    "DualInfeasible",
-    "MaxIterations",
-    "NumericalError",
-    "AlmostSolved",
-    "AlmostPrimalInfeasible",
-    "AlmostDualInfeasible",
-    "InsufficientProgress",
-    "InvalidData",  # a row with NaN or Inf numbers: never sent to the kernel
-)
-#: status code of a row whose numbers are not all finite
-INVALID_DATA = STATUS_NAMES.index("InvalidData")
-
-#: default settings, in the kernel's settings-vector order (Clarabel 0.11's defaults)
-DEFAULTS: dict[str, Any] = {
-    "max_iter": 200,
-    "tol_gap_abs": 1e-8,
-    "tol_gap_rel": 1e-8,
-    "tol_feas": 1e-8,
-    "tol_infeas_abs": 1e-8,
-    "tol_infeas_rel": 1e-8,
-    "tol_ktratio": 1e-6,
-    "reduced_tol_gap_abs": 5e-5,
-    "reduced_tol_gap_rel": 5e-5,
-    "reduced_tol_feas": 1e-4,
-    "reduced_tol_infeas_abs": 5e-12,
-    "reduced_tol_infeas_rel": 5e-5,
-    "reduced_tol_ktratio": 1e-4,
-    "static_regularization_constant": 1e-7,
-    "dynamic_regularization_eps": 1e-13,
-    "dynamic_regularization_delta": 2e-7,
-    "iterative_refinement_reltol": 1e-13,
-    "iterative_refinement_abstol": 1e-12,
-    "iterative_refinement_max_iter": 10,
-    "max_step_fraction": 0.99,
-    "min_terminate_step_length": 1e-4,
-    "warm_start_shift": 1e-2,
-    "iterative_refinement": "retry",
-    "lanes": 64,
-    "engine": "auto",
-}
 #: batches smaller than this run one problem at a time (the kernel compiled for one lane)
 SMALL_BATCH = 8
 #: gap tolerances used for ``MAX_MARGIN`` unless given (see ``NativeSolver``)
@@ -120,10 +80,6 @@ _RANGES: dict[str, tuple[float, float]] = {
     "iterative_refinement_max_iter": (0, 100),
     "lanes": (1, 256),  # each distinct value compiles the kernel once more (about 20 s, cached)
 }
-
-
-#: the kernel's settings vector, in order (engine and lanes are not part of it)
-_SETTING_KEYS = [k for k in DEFAULTS if k not in ("engine", "lanes")]
 
 
 def numba_available() -> bool:
@@ -145,7 +101,7 @@ def kernel_ready(lanes: int) -> bool:
         return True
     if not numba_available():
         return False
-    from . import _ipm_kernel as kern
+    from ..ipm import kernel as kern
 
     try:
         disp: Any = kern.solve_batch
@@ -253,7 +209,7 @@ class NativeSolver(ReusableSolver):
         self.pattern: KKTPattern = kkt_pattern(self.structure)
         self._nx = self.structure.n_vars
         self._settings = np.array(
-            [_IR_CODE[opts[k]] if k == "iterative_refinement" else float(opts[k]) for k in _SETTING_KEYS]
+            [_IR_CODE[opts[k]] if k == "iterative_refinement" else float(opts[k]) for k in SETTING_KEYS]
         )
         self.last: NativeResult | None = None
 
@@ -318,11 +274,11 @@ class NativeSolver(ReusableSolver):
         redo = np.flatnonzero((out[5] > 2) & (out[5] != INVALID_DATA))
         if redo.size and self.options["iterative_refinement"] != "always":
             st = self._settings.copy()
-            st[_SETTING_KEYS.index("iterative_refinement")] = _IR_CODE["always"]
-            st[_SETTING_KEYS.index("iterative_refinement_max_iter")] = max(
-                10.0, st[_SETTING_KEYS.index("iterative_refinement_max_iter")]
+            st[SETTING_KEYS.index("iterative_refinement")] = _IR_CODE["always"]
+            st[SETTING_KEYS.index("iterative_refinement_max_iter")] = max(
+                10.0, st[SETTING_KEYS.index("iterative_refinement_max_iter")]
             )
-            st[_SETTING_KEYS.index("static_regularization_constant")] = 1e-8
+            st[SETTING_KEYS.index("static_regularization_constant")] = 1e-8
             cold = np.zeros(redo.size, np.bool_)
             again = self._run(st, A_vals[redo], b[redo], p_diag[redo], cold, X0[redo], S0[redo], Z0[redo])
             better = np.isin(again[5], (0, 1, 2)) | (again[5] == out[5][redo])
@@ -358,7 +314,7 @@ class NativeSolver(ReusableSolver):
         status, iters = np.zeros(B, np.int64), np.zeros(B, np.int64)
         info = np.zeros((B, 5))
         if self.engine == "numba":
-            from . import _ipm_kernel as kern
+            from ..ipm import kernel as kern
 
             lanes = 1 if B < SMALL_BATCH else int(self.options["lanes"])
             if lanes not in _READY and not kernel_ready(lanes):
@@ -376,9 +332,9 @@ class NativeSolver(ReusableSolver):
             )  # fmt: skip
             _READY.add(lanes)
         else:
-            from . import _ipm_numpy
+            from ..ipm import numpy_engine
 
-            _ipm_numpy.solve_batch(
+            numpy_engine.solve_batch(
                 pat, A_vals, b, p_diag, settings, warm, X0, S0, Z0, out_x, out_s, out_z, tau, kappa, status,
                 iters, info,
             )  # fmt: skip

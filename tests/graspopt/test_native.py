@@ -235,16 +235,15 @@ def test_max_iter_reported_not_hidden():
 
 
 def test_settings_layout_is_shared_by_both_engines():
-    from graspopt.backends import _ipm_numpy
+    from graspopt.ipm import numpy_engine, settings
 
-    keys = native._SETTING_KEYS
-    assert len(keys) == len(_ipm_numpy._KEYS)
-    assert keys[-1] == "iterative_refinement" and _ipm_numpy._KEYS[-1] == "ir_mode"
-    if native.numba_available():
-        from graspopt.backends import _ipm_kernel
-
-        assert len(keys) == _ipm_kernel.N_SETTINGS
-        assert keys.index("warm_start_shift") == _ipm_kernel.S_WARM_SHIFT
+    keys = settings.SETTING_KEYS
+    assert native.SETTING_KEYS is keys  # the adapter fills the vector the engines read
+    assert len(keys) == len(numpy_engine._KEYS) == settings.N_SETTINGS
+    assert keys[-1] == "iterative_refinement" and numpy_engine._KEYS[-1] == "ir_mode"
+    assert keys.index("warm_start_shift") == settings.S_WARM_SHIFT
+    assert keys.index("max_iter") == settings.S_MAX_ITER
+    assert settings.STATUS_NAMES.index("InvalidData") == settings.INVALID_DATA
 
 
 def test_batch_with_free_fingers_and_offsets_matches_single():

@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 import cpg
 import graspopt as go
-from graspopt.backends._ipm_symbolic import _order, kkt_pattern
 from graspopt.hand import DEFAULT_GEOMETRY, can_grasp, contact_targets, graspable_diameters, ik_closed_form
+from graspopt.ipm.symbolic import _order, kkt_pattern
 from sim2d import Scenario, ScenarioError, default_scenario
 from tests.graspopt.helpers import random_feasible, random_infeasible
 

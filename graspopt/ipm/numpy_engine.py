@@ -1,6 +1,6 @@
 """Vectorised numpy engine of the native backend (used when numba is not installed).
 
-The same iteration as :mod:`._ipm_kernel` (Clarabel's homogeneous embedding, Nesterov-Todd
+The same iteration as :mod:`.kernel` (Clarabel's homogeneous embedding, Nesterov-Todd
 scaling, Mehrotra predictor-corrector, Clarabel's termination rules), run on the whole batch
 at once: arrays have the batch as their first axis, the KKT matrices are dense
 ``(B, n + m, n + m)`` stacks inverted by LAPACK, and problems that have finished are frozen
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ._ipm_symbolic import KKTPattern
+from .symbolic import KKTPattern
 
 __all__ = ["solve_batch"]
 

@@ -19,8 +19,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from ..backends._conic import ConicProgram, program
 from ..problem import Structure
-from ._conic import ConicProgram, program
 
 __all__ = ["KKTPattern", "kkt_pattern"]
 

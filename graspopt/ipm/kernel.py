@@ -5,7 +5,7 @@ The algorithm is the homogeneous embedding of Clarabel (Goulart and Chen, 2024) 
 cone (``nz`` rows), a non-negative orthant (``nn`` rows) and second-order cones, in the
 spirit of Boyd and Wegbreit (2007): Nesterov-Todd scaling, Mehrotra predictor-corrector,
 and the small KKT system ``[P + d, A'; A, -(H + d)]`` factorised by a sparse LDL' whose
-pattern and elimination order are fixed per structure (:mod:`._ipm_symbolic`), with static
+pattern and elimination order are fixed per structure (:mod:`.symbolic`), with static
 and dynamic regularisation and iterative refinement against the unregularised matrix.
 
 ``L`` problems ("lanes") iterate in lock-step with the lane index innermost in every array
@@ -26,456 +26,48 @@ import math
 import numpy as np
 from numba import njit
 
-#: LLVM fast-math flags: reassociation and fused multiply-add let the lane reductions
-#: vectorise; no "nnan"/"ninf", so infinity and NaN checks keep their meaning
-FASTMATH = {"contract", "reassoc", "nsz"}
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-
-#: status codes (names in :data:`graspopt.backends.native.STATUS_NAMES`)
-SOLVED, PINF, DINF, MAXIT, NUMERR, ASOLVED, APINF, ADINF, INSUFF = range(9)
-
-#: settings vector layout (see :data:`graspopt.backends.native.DEFAULTS`)
-(
-    S_MAX_ITER,
+from .cones import add_e, apply_h, apply_w, circ, inv_circ, nt_scaling, step_to_boundary
+from .kkt import fill_h, refine, refined_solve
+from .ldl import ldl_back2, ldl_factor
+from .settings import (
+    DINF,
+    FASTMATH,
+    I_DCOST,
+    I_GAP,
+    I_PCOST,
+    I_RDUAL,
+    I_RPRIM,
+    INSUFF,
+    MAXIT,
+    NUMERR,
+    PINF,
+    S_DYN_DELTA,
+    S_DYN_EPS,
+    S_FEAS,
     S_GAP_ABS,
     S_GAP_REL,
-    S_FEAS,
     S_INF_ABS,
     S_INF_REL,
+    S_IR_ABS,
+    S_IR_MAX,
+    S_IR_MODE,
+    S_IR_REL,
     S_KT,
+    S_MAX_ITER,
+    S_MIN_STEP,
+    S_RFEAS,
     S_RGAP_ABS,
     S_RGAP_REL,
-    S_RFEAS,
     S_RINF_ABS,
     S_RINF_REL,
     S_RKT,
     S_STATIC_REG,
-    S_DYN_EPS,
-    S_DYN_DELTA,
-    S_IR_REL,
-    S_IR_ABS,
-    S_IR_MAX,
     S_STEP_FRAC,
-    S_MIN_STEP,
     S_WARM_SHIFT,
-    S_IR_MODE,
-) = range(23)
-N_SETTINGS = 23
+    SOLVED,
+)
 
-# info columns
-I_PCOST, I_DCOST, I_GAP, I_RPRIM, I_RDUAL = range(5)
-N_INFO = 5
-
-
-# ----------------------------------------------------------------------------------------
-# sparse LDL' with a fixed pattern (up-looking, row patterns precomputed), lane-wise
-
-
-@_jit
-def ldl_factor(tag, nk, Kp, Ki, Kx, Lp, Li, rp_ptr, rp_i, rp_pos, sign, Lx, D, Y, d, yi, eps, delta, dyn, w1, w2, fwd):  # noqa: D103
-    """LDL' of every lane's Kx; dyn[lane] = a pivot needed dynamic regularisation.
-
-    With ``fwd``, the forward substitution L w = w of two right-hand sides (given in
-    elimination order in ``w1``, ``w2``) is done on the fly, while each row of L is at hand.
-    """
-    L = len(tag)
-    for lane in range(L):
-        dyn[lane] = False
-    for k in range(nk):
-        for p in range(Kp[k], Kp[k + 1]):
-            i = Ki[p]
-            for lane in range(L):
-                Y[i, lane] = Kx[p, lane]
-        for lane in range(L):
-            d[lane] = Y[k, lane]
-            Y[k, lane] = 0.0
-        for q in range(rp_ptr[k], rp_ptr[k + 1]):
-            i = rp_i[q]
-            pend = rp_pos[q]
-            for lane in range(L):
-                yi[lane] = Y[i, lane]
-                Y[i, lane] = 0.0
-            for p in range(Lp[i], pend):
-                r = Li[p]
-                for lane in range(L):
-                    Y[r, lane] -= Lx[p, lane] * yi[lane]
-            if fwd:
-                for lane in range(L):
-                    lki = yi[lane] / D[i, lane]
-                    d[lane] -= lki * yi[lane]
-                    Lx[pend, lane] = lki
-                    w1[k, lane] -= lki * w1[i, lane]
-                    w2[k, lane] -= lki * w2[i, lane]
-            else:
-                for lane in range(L):
-                    lki = yi[lane] / D[i, lane]
-                    d[lane] -= lki * yi[lane]
-                    Lx[pend, lane] = lki
-        sg = sign[k]
-        for lane in range(L):
-            dk = d[lane]
-            if sg * dk <= eps:  # wrong sign or too small: dynamic regularisation
-                D[k, lane] = sg * delta
-                dyn[lane] = True
-            else:
-                D[k, lane] = dk
-
-
-@_jit
-def ldl_back2(tag, nk, Lp, Li, Lx, D, perm, w, out, w2, out2):  # noqa: D103
-    """Finish two solves whose forward substitution was done by ``ldl_factor(fwd=True)``."""
-    L = len(tag)
-    for j in range(nk):
-        for lane in range(L):
-            w[j, lane] /= D[j, lane]
-            w2[j, lane] /= D[j, lane]
-    for j in range(nk - 1, -1, -1):
-        for p in range(Lp[j], Lp[j + 1]):
-            r = Li[p]
-            for lane in range(L):
-                lx = Lx[p, lane]
-                w[j, lane] -= lx * w[r, lane]
-                w2[j, lane] -= lx * w2[r, lane]
-    for k in range(nk):
-        pk = perm[k]
-        for lane in range(L):
-            out[pk, lane] = w[k, lane]
-            out2[pk, lane] = w2[k, lane]
-
-
-@_jit
-def ldl_solve(tag, nk, Lp, Li, Lx, D, perm, rhs, out, w):  # noqa: D103
-    L = len(tag)
-    for k in range(nk):
-        for lane in range(L):
-            w[k, lane] = rhs[perm[k], lane]
-    for j in range(nk):
-        for p in range(Lp[j], Lp[j + 1]):
-            r = Li[p]
-            for lane in range(L):
-                w[r, lane] -= Lx[p, lane] * w[j, lane]
-    for j in range(nk):
-        for lane in range(L):
-            w[j, lane] /= D[j, lane]
-    for j in range(nk - 1, -1, -1):
-        for p in range(Lp[j], Lp[j + 1]):
-            r = Li[p]
-            for lane in range(L):
-                w[j, lane] -= Lx[p, lane] * w[r, lane]
-    for k in range(nk):
-        for lane in range(L):
-            out[perm[k], lane] = w[k, lane]
-
-
-# ----------------------------------------------------------------------------------------
-# cone operations on the rows nz..m-1 (zero-cone rows are skipped), lane-wise; ``tmp`` is a
-# (4, L) scratch array (per-lane accumulators keep the lane loop innermost)
-
-
-@_jit
-def add_e(tag, v, a, nz, nn, soc_start):  # noqa: D103
-    """V += a e per lane (e: identity of the cone product)."""
-    L = len(tag)
-    for i in range(nz, nz + nn):
-        for lane in range(L):
-            v[i, lane] += a[lane]
-    for c in range(soc_start.size):
-        r = soc_start[c]
-        for lane in range(L):
-            v[r, lane] += a[lane]
-
-
-@_jit
-def nt_scaling(tag, s, z, nz, nn, soc_start, soc_dim, w, eta, lam, ok, tmp):  # noqa: D103
-    """Nesterov-Todd scaling: w (per row), eta (per SOC), lam = W z; ok[lane] = interior."""
-    L = len(tag)
-    for lane in range(L):
-        ok[lane] = True
-    for i in range(nz, nz + nn):
-        for lane in range(L):
-            si, zi = s[i, lane], z[i, lane]
-            ok[lane] = ok[lane] and si > 0.0 and zi > 0.0
-            w[i, lane] = math.sqrt(abs(si / zi))
-    ns, nzz, ssc, zsc = tmp[0], tmp[1], tmp[2], tmp[3]
-    for c in range(soc_start.size):
-        r, dd = soc_start[c], soc_dim[c]
-        for lane in range(L):
-            ns[lane] = 0.0
-            nzz[lane] = 0.0
-        for j in range(r + 1, r + dd):
-            for lane in range(L):
-                ns[lane] += s[j, lane] * s[j, lane]
-                nzz[lane] += z[j, lane] * z[j, lane]
-        for lane in range(L):
-            a = math.sqrt(ns[lane])
-            b = math.sqrt(nzz[lane])
-            s0, z0 = s[r, lane], z[r, lane]
-            sdet = (s0 - a) * (s0 + a)
-            zdet = (z0 - b) * (z0 + b)
-            good = s0 - a > 0.0 and z0 - b > 0.0 and sdet > 0.0 and zdet > 0.0
-            ok[lane] = ok[lane] and good
-            ssc[lane] = math.sqrt(sdet) if good else 1.0
-            zsc[lane] = math.sqrt(zdet) if good else 1.0
-            ns[lane] = 0.0  # now: s_bar' z_bar
-        for j in range(r, r + dd):
-            for lane in range(L):
-                ns[lane] += s[j, lane] * z[j, lane]
-        for lane in range(L):
-            g2 = 2.0 * math.sqrt(0.5 * (1.0 + ns[lane] / (ssc[lane] * zsc[lane])))
-            w[r, lane] = (s[r, lane] / ssc[lane] + z[r, lane] / zsc[lane]) / g2
-            eta[c, lane] = math.sqrt(ssc[lane] / zsc[lane])
-            nzz[lane] = g2
-        for j in range(r + 1, r + dd):
-            for lane in range(L):
-                w[j, lane] = (s[j, lane] / ssc[lane] - z[j, lane] / zsc[lane]) / nzz[lane]
-    apply_w(tag, z, lam, nz, nn, soc_start, soc_dim, w, eta, False, tmp)
-
-
-@_jit
-def apply_w(tag, v, out, nz, nn, soc_start, soc_dim, w, eta, inverse, tmp):  # noqa: D103
-    """Out = W v (or W^-1 v) on the cone rows."""
-    L = len(tag)
-    for i in range(nz, nz + nn):
-        for lane in range(L):
-            out[i, lane] = v[i, lane] / w[i, lane] if inverse else v[i, lane] * w[i, lane]
-    sg = -1.0 if inverse else 1.0
-    dot, f = tmp[0], tmp[1]
-    for c in range(soc_start.size):
-        r, dd = soc_start[c], soc_dim[c]
-        for lane in range(L):
-            dot[lane] = 0.0
-        for j in range(r + 1, r + dd):
-            for lane in range(L):
-                dot[lane] += w[j, lane] * v[j, lane]
-        for lane in range(L):
-            e = 1.0 / eta[c, lane] if inverse else eta[c, lane]
-            w0, v0 = w[r, lane], v[r, lane]
-            out[r, lane] = e * (w0 * v0 + sg * dot[lane])
-            f[lane] = sg * v0 + dot[lane] / (1.0 + w0)
-            dot[lane] = e
-        for j in range(r + 1, r + dd):
-            for lane in range(L):
-                out[j, lane] = dot[lane] * (v[j, lane] + f[lane] * w[j, lane])
-
-
-@_jit
-def apply_h(tag, v, out, nz, nn, soc_start, soc_dim, w, eta, tmp):  # noqa: D103
-    """Out = H v = W W v on the cone rows, 0 on the zero-cone rows."""
-    L = len(tag)
-    for i in range(nz):
-        for lane in range(L):
-            out[i, lane] = 0.0
-    for i in range(nz, nz + nn):
-        for lane in range(L):
-            out[i, lane] = w[i, lane] * w[i, lane] * v[i, lane]
-    dot = tmp[0]
-    for c in range(soc_start.size):
-        r, dd = soc_start[c], soc_dim[c]
-        for lane in range(L):
-            dot[lane] = 0.0
-        for j in range(r, r + dd):
-            for lane in range(L):
-                dot[lane] += w[j, lane] * v[j, lane]
-        for lane in range(L):
-            e2 = eta[c, lane] * eta[c, lane]
-            out[r, lane] = e2 * (2.0 * w[r, lane] * dot[lane] - v[r, lane])
-            dot[lane] *= 2.0 * e2
-        for j in range(r + 1, r + dd):
-            for lane in range(L):
-                e2 = eta[c, lane] * eta[c, lane]
-                out[j, lane] = dot[lane] * w[j, lane] + e2 * v[j, lane]
-
-
-@_jit
-def circ(tag, u, v, out, nz, nn, soc_start, soc_dim, tmp):  # noqa: D103
-    """Jordan product out = u o v."""
-    L = len(tag)
-    for i in range(nz, nz + nn):
-        for lane in range(L):
-            out[i, lane] = u[i, lane] * v[i, lane]
-    dot = tmp[0]
-    for c in range(soc_start.size):
-        r, dd = soc_start[c], soc_dim[c]
-        for lane in range(L):
-            dot[lane] = 0.0
-        for j in range(r, r + dd):
-            for lane in range(L):
-                dot[lane] += u[j, lane] * v[j, lane]
-        for j in range(r + 1, r + dd):
-            for lane in range(L):
-                out[j, lane] = u[r, lane] * v[j, lane] + v[r, lane] * u[j, lane]
-        for lane in range(L):
-            out[r, lane] = dot[lane]
-
-
-@_jit
-def inv_circ(tag, lam, v, out, nz, nn, soc_start, soc_dim, tmp):  # noqa: D103
-    """Solve lam o out = v for out (Jordan product; out = lam^-1 v)."""
-    L = len(tag)
-    for i in range(nz, nz + nn):
-        for lane in range(L):
-            out[i, lane] = v[i, lane] / lam[i, lane]
-    n2, dot = tmp[0], tmp[1]
-    for c in range(soc_start.size):
-        r, dd = soc_start[c], soc_dim[c]
-        for lane in range(L):
-            n2[lane] = 0.0
-            dot[lane] = 0.0
-        for j in range(r + 1, r + dd):
-            for lane in range(L):
-                n2[lane] += lam[j, lane] * lam[j, lane]
-                dot[lane] += lam[j, lane] * v[j, lane]
-        for lane in range(L):
-            l0 = lam[r, lane]
-            nl = math.sqrt(n2[lane])
-            out[r, lane] = (l0 * v[r, lane] - dot[lane]) / ((l0 - nl) * (l0 + nl))
-        for j in range(r + 1, r + dd):
-            for lane in range(L):
-                out[j, lane] = (v[j, lane] - out[r, lane] * lam[j, lane]) / lam[r, lane]
-
-
-@_jit
-def step_to_boundary(tag, u, du, nz, nn, soc_start, soc_dim, a, tmp):  # noqa: D103
-    """a[lane] = min(a[lane], largest step keeping u + a du in the cone product)."""
-    L = len(tag)
-    for i in range(nz, nz + nn):
-        for lane in range(L):
-            if du[i, lane] < 0.0:
-                a[lane] = min(a[lane], -u[i, lane] / du[i, lane])
-    qa, qb, qc = tmp[0], tmp[1], tmp[2]
-    for c in range(soc_start.size):
-        r, dd = soc_start[c], soc_dim[c]
-        for lane in range(L):
-            u0, d0 = u[r, lane], du[r, lane]
-            qa[lane] = d0 * d0
-            qb[lane] = u0 * d0
-            qc[lane] = u0 * u0
-        for j in range(r + 1, r + dd):
-            for lane in range(L):
-                qa[lane] -= du[j, lane] * du[j, lane]
-                qb[lane] -= u[j, lane] * du[j, lane]
-                qc[lane] -= u[j, lane] * u[j, lane]
-        for lane in range(L):
-            u0, d0 = u[r, lane], du[r, lane]
-            b2 = 2.0 * qb[lane]
-            cc = max(qc[lane], 0.0)
-            disc = b2 * b2 - 4.0 * qa[lane] * cc
-            root = math.inf
-            if b2 < 0.0:
-                if disc >= 0.0:
-                    root = 2.0 * cc / (-b2 + math.sqrt(disc))
-            elif qa[lane] < 0.0:
-                root = (-b2 - math.sqrt(max(disc, 0.0))) / (2.0 * qa[lane])
-            if d0 < 0.0:  # the head must stay non-negative too (rounding near the apex)
-                root = min(root, -u0 / d0)
-            a[lane] = max(min(a[lane], root), 0.0)
-
-
-# ----------------------------------------------------------------------------------------
-# KKT assembly, multiply and refined solve
-
-
-@_jit
-def fill_h(tag, Kx, n, nz, nn, soc_start, soc_dim, w, eta, pos_diag, pos_soc, pos_soc_ptr, reg):  # noqa: D103
-    """Write -(H + reg) into the row block of the KKT values."""
-    L = len(tag)
-    for i in range(nz):
-        for lane in range(L):
-            Kx[pos_diag[n + i], lane] = -reg
-    for i in range(nz, nz + nn):
-        pd = pos_diag[n + i]
-        for lane in range(L):
-            Kx[pd, lane] = -(w[i, lane] * w[i, lane] + reg)
-    for c in range(soc_start.size):
-        r, dd = soc_start[c], soc_dim[c]
-        k = pos_soc_ptr[c]
-        for i in range(dd):
-            pd = pos_diag[n + r + i]
-            jsg = -1.0 if i == 0 else 1.0
-            for lane in range(L):
-                e2 = eta[c, lane] * eta[c, lane]
-                Kx[pd, lane] = -(e2 * (2.0 * w[r + i, lane] * w[r + i, lane] + jsg) + reg)
-            for j in range(i + 1, dd):
-                ps = pos_soc[k]
-                for lane in range(L):
-                    Kx[ps, lane] = -eta[c, lane] * eta[c, lane] * 2.0 * w[r + i, lane] * w[r + j, lane]
-                k += 1
-
-
-@_jit
-def kkt_mul(tag, v, out, n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta, tmp):  # noqa: D103
-    """Out = [P, A'; A, -H] v (unregularised)."""
-    L = len(tag)
-    for j in range(n):
-        for lane in range(L):
-            out[j, lane] = pv[j, lane] * v[j, lane]
-    apply_h(tag, v[n:], out[n:], nz, nn, soc_start, soc_dim, w, eta, tmp)
-    for r in range(n, n + m):
-        for lane in range(L):
-            out[r, lane] = -out[r, lane]
-    for k in range(a_rows.size):
-        r, c = n + a_rows[k], a_cols[k]
-        for lane in range(L):
-            out[c, lane] += av[k, lane] * v[r, lane]
-            out[r, lane] += av[k, lane] * v[c, lane]
-
-
-@_jit
-def refined_solve(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
-    """Solve the factorised KKT system, then :func:`refine` the lanes with ``need``."""
-    nk, Lp, Li, Lx, D, perm = pat
-    ldl_solve(tag, nk, Lp, Li, Lx, D, perm, rhs, out, work[0])
-    refine(tag, pat, kkt, rhs, out, work, ir, need)
-
-
-@_jit
-def refine(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
-    """Refine ``out`` against the unregularised matrix in the lanes with ``need``.
-
-    The static regularisation alone perturbs a solve by about its size relative to the
-    pivots, far below what the iteration notices, so refinement is kept for lanes whose
-    factorisation needed dynamic regularisation, or all lanes on request.
-    """
-    nk, Lp, Li, Lx, D, perm = pat
-    n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta = kkt
-    wv, res, corr, kv, nres, prev, tol, tmp = work
-    ir_rel, ir_abs, ir_max = ir
-    L = len(tag)
-    anyneed = False
-    for lane in range(L):
-        anyneed = anyneed or need[lane]
-    if ir_max == 0 or not anyneed:
-        return
-    for lane in range(L):
-        t = 0.0
-        for k in range(nk):
-            t = max(t, abs(rhs[k, lane]))
-        tol[lane] = ir_abs + ir_rel * t
-        prev[lane] = math.inf if need[lane] else -1.0
-    for _ in range(ir_max):
-        kkt_mul(tag, out, kv, n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta, tmp)
-        for lane in range(L):
-            nres[lane] = 0.0
-        for k in range(nk):
-            for lane in range(L):
-                rr = rhs[k, lane] - kv[k, lane]
-                res[k, lane] = rr
-                nres[lane] = max(nres[lane], abs(rr))
-        more = False
-        for lane in range(L):
-            # a lane stops when accurate or no longer improving 5x per step (Clarabel's rule)
-            if nres[lane] <= tol[lane] or not nres[lane] < prev[lane] / 5.0:
-                prev[lane] = -1.0
-            else:
-                prev[lane] = nres[lane]
-                more = True
-        if not more:
-            return
-        ldl_solve(tag, nk, Lp, Li, Lx, D, perm, res, corr, wv)
-        for k in range(nk):
-            for lane in range(L):
-                if prev[lane] >= 0.0:
-                    out[k, lane] += corr[k, lane]
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 
 
 # ----------------------------------------------------------------------------------------

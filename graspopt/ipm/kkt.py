@@ -1,0 +1,119 @@
+"""KKT assembly, multiply and refined solve of the compiled kernel, lane-wise."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .cones import apply_h
+from .ldl import ldl_solve
+from .settings import FASTMATH
+
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+
+# ----------------------------------------------------------------------------------------
+# KKT assembly, multiply and refined solve
+
+
+@_jit
+def fill_h(tag, Kx, n, nz, nn, soc_start, soc_dim, w, eta, pos_diag, pos_soc, pos_soc_ptr, reg):  # noqa: D103
+    """Write -(H + reg) into the row block of the KKT values."""
+    L = len(tag)
+    for i in range(nz):
+        for lane in range(L):
+            Kx[pos_diag[n + i], lane] = -reg
+    for i in range(nz, nz + nn):
+        pd = pos_diag[n + i]
+        for lane in range(L):
+            Kx[pd, lane] = -(w[i, lane] * w[i, lane] + reg)
+    for c in range(soc_start.size):
+        r, dd = soc_start[c], soc_dim[c]
+        k = pos_soc_ptr[c]
+        for i in range(dd):
+            pd = pos_diag[n + r + i]
+            jsg = -1.0 if i == 0 else 1.0
+            for lane in range(L):
+                e2 = eta[c, lane] * eta[c, lane]
+                Kx[pd, lane] = -(e2 * (2.0 * w[r + i, lane] * w[r + i, lane] + jsg) + reg)
+            for j in range(i + 1, dd):
+                ps = pos_soc[k]
+                for lane in range(L):
+                    Kx[ps, lane] = -eta[c, lane] * eta[c, lane] * 2.0 * w[r + i, lane] * w[r + j, lane]
+                k += 1
+
+
+@_jit
+def kkt_mul(tag, v, out, n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta, tmp):  # noqa: D103
+    """Out = [P, A'; A, -H] v (unregularised)."""
+    L = len(tag)
+    for j in range(n):
+        for lane in range(L):
+            out[j, lane] = pv[j, lane] * v[j, lane]
+    apply_h(tag, v[n:], out[n:], nz, nn, soc_start, soc_dim, w, eta, tmp)
+    for r in range(n, n + m):
+        for lane in range(L):
+            out[r, lane] = -out[r, lane]
+    for k in range(a_rows.size):
+        r, c = n + a_rows[k], a_cols[k]
+        for lane in range(L):
+            out[c, lane] += av[k, lane] * v[r, lane]
+            out[r, lane] += av[k, lane] * v[c, lane]
+
+
+@_jit
+def refined_solve(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
+    """Solve the factorised KKT system, then :func:`refine` the lanes with ``need``."""
+    nk, Lp, Li, Lx, D, perm = pat
+    ldl_solve(tag, nk, Lp, Li, Lx, D, perm, rhs, out, work[0])
+    refine(tag, pat, kkt, rhs, out, work, ir, need)
+
+
+@_jit
+def refine(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
+    """Refine ``out`` against the unregularised matrix in the lanes with ``need``.
+
+    The static regularisation alone perturbs a solve by about its size relative to the
+    pivots, far below what the iteration notices, so refinement is kept for lanes whose
+    factorisation needed dynamic regularisation, or all lanes on request.
+    """
+    nk, Lp, Li, Lx, D, perm = pat
+    n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta = kkt
+    wv, res, corr, kv, nres, prev, tol, tmp = work
+    ir_rel, ir_abs, ir_max = ir
+    L = len(tag)
+    anyneed = False
+    for lane in range(L):
+        anyneed = anyneed or need[lane]
+    if ir_max == 0 or not anyneed:
+        return
+    for lane in range(L):
+        t = 0.0
+        for k in range(nk):
+            t = max(t, abs(rhs[k, lane]))
+        tol[lane] = ir_abs + ir_rel * t
+        prev[lane] = math.inf if need[lane] else -1.0
+    for _ in range(ir_max):
+        kkt_mul(tag, out, kv, n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta, tmp)
+        for lane in range(L):
+            nres[lane] = 0.0
+        for k in range(nk):
+            for lane in range(L):
+                rr = rhs[k, lane] - kv[k, lane]
+                res[k, lane] = rr
+                nres[lane] = max(nres[lane], abs(rr))
+        more = False
+        for lane in range(L):
+            # a lane stops when accurate or no longer improving 5x per step (Clarabel's rule)
+            if nres[lane] <= tol[lane] or not nres[lane] < prev[lane] / 5.0:
+                prev[lane] = -1.0
+            else:
+                prev[lane] = nres[lane]
+                more = True
+        if not more:
+            return
+        ldl_solve(tag, nk, Lp, Li, Lx, D, perm, res, corr, wv)
+        for k in range(nk):
+            for lane in range(L):
+                if prev[lane] >= 0.0:
+                    out[k, lane] += corr[k, lane]

@@ -1,0 +1,112 @@
+"""Sparse LDL' with a pattern fixed per structure (up-looking, row patterns precomputed), lane-wise.
+
+Part of the compiled kernel (see :mod:`.kernel` for the lane layout).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from .settings import FASTMATH
+
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+
+
+# ----------------------------------------------------------------------------------------
+# sparse LDL' with a fixed pattern (up-looking, row patterns precomputed), lane-wise
+
+
+@_jit
+def ldl_factor(tag, nk, Kp, Ki, Kx, Lp, Li, rp_ptr, rp_i, rp_pos, sign, Lx, D, Y, d, yi, eps, delta, dyn, w1, w2, fwd):  # noqa: D103
+    """LDL' of every lane's Kx; dyn[lane] = a pivot needed dynamic regularisation.
+
+    With ``fwd``, the forward substitution L w = w of two right-hand sides (given in
+    elimination order in ``w1``, ``w2``) is done on the fly, while each row of L is at hand.
+    """
+    L = len(tag)
+    for lane in range(L):
+        dyn[lane] = False
+    for k in range(nk):
+        for p in range(Kp[k], Kp[k + 1]):
+            i = Ki[p]
+            for lane in range(L):
+                Y[i, lane] = Kx[p, lane]
+        for lane in range(L):
+            d[lane] = Y[k, lane]
+            Y[k, lane] = 0.0
+        for q in range(rp_ptr[k], rp_ptr[k + 1]):
+            i = rp_i[q]
+            pend = rp_pos[q]
+            for lane in range(L):
+                yi[lane] = Y[i, lane]
+                Y[i, lane] = 0.0
+            for p in range(Lp[i], pend):
+                r = Li[p]
+                for lane in range(L):
+                    Y[r, lane] -= Lx[p, lane] * yi[lane]
+            if fwd:
+                for lane in range(L):
+                    lki = yi[lane] / D[i, lane]
+                    d[lane] -= lki * yi[lane]
+                    Lx[pend, lane] = lki
+                    w1[k, lane] -= lki * w1[i, lane]
+                    w2[k, lane] -= lki * w2[i, lane]
+            else:
+                for lane in range(L):
+                    lki = yi[lane] / D[i, lane]
+                    d[lane] -= lki * yi[lane]
+                    Lx[pend, lane] = lki
+        sg = sign[k]
+        for lane in range(L):
+            dk = d[lane]
+            if sg * dk <= eps:  # wrong sign or too small: dynamic regularisation
+                D[k, lane] = sg * delta
+                dyn[lane] = True
+            else:
+                D[k, lane] = dk
+
+
+@_jit
+def ldl_back2(tag, nk, Lp, Li, Lx, D, perm, w, out, w2, out2):  # noqa: D103
+    """Finish two solves whose forward substitution was done by ``ldl_factor(fwd=True)``."""
+    L = len(tag)
+    for j in range(nk):
+        for lane in range(L):
+            w[j, lane] /= D[j, lane]
+            w2[j, lane] /= D[j, lane]
+    for j in range(nk - 1, -1, -1):
+        for p in range(Lp[j], Lp[j + 1]):
+            r = Li[p]
+            for lane in range(L):
+                lx = Lx[p, lane]
+                w[j, lane] -= lx * w[r, lane]
+                w2[j, lane] -= lx * w2[r, lane]
+    for k in range(nk):
+        pk = perm[k]
+        for lane in range(L):
+            out[pk, lane] = w[k, lane]
+            out2[pk, lane] = w2[k, lane]
+
+
+@_jit
+def ldl_solve(tag, nk, Lp, Li, Lx, D, perm, rhs, out, w):  # noqa: D103
+    L = len(tag)
+    for k in range(nk):
+        for lane in range(L):
+            w[k, lane] = rhs[perm[k], lane]
+    for j in range(nk):
+        for p in range(Lp[j], Lp[j + 1]):
+            r = Li[p]
+            for lane in range(L):
+                w[r, lane] -= Lx[p, lane] * w[j, lane]
+    for j in range(nk):
+        for lane in range(L):
+            w[j, lane] /= D[j, lane]
+    for j in range(nk - 1, -1, -1):
+        for p in range(Lp[j], Lp[j + 1]):
+            r = Li[p]
+            for lane in range(L):
+                w[j, lane] -= Lx[p, lane] * w[r, lane]
+    for k in range(nk):
+        for lane in range(L):
+            out[perm[k], lane] = w[k, lane]

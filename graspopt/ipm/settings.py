@@ -1,0 +1,100 @@
+"""Settings vector, status codes and result layout of the interior-point method (no numba).
+
+Shared by the compiled kernel (:mod:`.kernel`), the numpy engine (:mod:`.numpy_engine`) and
+the native backend's adapter: the status names (Clarabel's, plus ``InvalidData`` for rows the
+adapter refuses), the default settings in the kernel's settings-vector order and the index of
+each slot.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["DEFAULTS", "FASTMATH", "INVALID_DATA", "N_INFO", "N_SETTINGS", "SETTING_KEYS", "STATUS_NAMES"]
+
+#: LLVM fast-math flags: reassociation and fused multiply-add let the lane reductions
+#: vectorise; no "nnan"/"ninf", so infinity and NaN checks keep their meaning
+FASTMATH = {"contract", "reassoc", "nsz"}
+
+#: status codes (names in :data:`STATUS_NAMES`)
+SOLVED, PINF, DINF, MAXIT, NUMERR, ASOLVED, APINF, ADINF, INSUFF = range(9)
+
+#: settings vector layout (see :data:`DEFAULTS`)
+(
+    S_MAX_ITER,
+    S_GAP_ABS,
+    S_GAP_REL,
+    S_FEAS,
+    S_INF_ABS,
+    S_INF_REL,
+    S_KT,
+    S_RGAP_ABS,
+    S_RGAP_REL,
+    S_RFEAS,
+    S_RINF_ABS,
+    S_RINF_REL,
+    S_RKT,
+    S_STATIC_REG,
+    S_DYN_EPS,
+    S_DYN_DELTA,
+    S_IR_REL,
+    S_IR_ABS,
+    S_IR_MAX,
+    S_STEP_FRAC,
+    S_MIN_STEP,
+    S_WARM_SHIFT,
+    S_IR_MODE,
+) = range(23)
+N_SETTINGS = 23
+
+# info columns
+I_PCOST, I_DCOST, I_GAP, I_RPRIM, I_RDUAL = range(5)
+N_INFO = 5
+
+#: status code -> name (Clarabel's names)
+STATUS_NAMES = (
+    "Solved",
+    "PrimalInfeasible",
+    "DualInfeasible",
+    "MaxIterations",
+    "NumericalError",
+    "AlmostSolved",
+    "AlmostPrimalInfeasible",
+    "AlmostDualInfeasible",
+    "InsufficientProgress",
+    "InvalidData",  # a row with NaN or Inf numbers: never sent to the kernel
+)
+#: status code of a row whose numbers are not all finite
+INVALID_DATA = STATUS_NAMES.index("InvalidData")
+
+#: default settings, in the kernel's settings-vector order (Clarabel 0.11's defaults)
+DEFAULTS: dict[str, Any] = {
+    "max_iter": 200,
+    "tol_gap_abs": 1e-8,
+    "tol_gap_rel": 1e-8,
+    "tol_feas": 1e-8,
+    "tol_infeas_abs": 1e-8,
+    "tol_infeas_rel": 1e-8,
+    "tol_ktratio": 1e-6,
+    "reduced_tol_gap_abs": 5e-5,
+    "reduced_tol_gap_rel": 5e-5,
+    "reduced_tol_feas": 1e-4,
+    "reduced_tol_infeas_abs": 5e-12,
+    "reduced_tol_infeas_rel": 5e-5,
+    "reduced_tol_ktratio": 1e-4,
+    "static_regularization_constant": 1e-7,
+    "dynamic_regularization_eps": 1e-13,
+    "dynamic_regularization_delta": 2e-7,
+    "iterative_refinement_reltol": 1e-13,
+    "iterative_refinement_abstol": 1e-12,
+    "iterative_refinement_max_iter": 10,
+    "max_step_fraction": 0.99,
+    "min_terminate_step_length": 1e-4,
+    "warm_start_shift": 1e-2,
+    "iterative_refinement": "retry",
+    "lanes": 64,
+    "engine": "auto",
+}
+
+#: the kernel's settings vector, in order (engine and lanes are not part of it)
+SETTING_KEYS = [k for k in DEFAULTS if k not in ("engine", "lanes")]
