@@ -1,7 +1,7 @@
 """cpg: Matsuoka neural oscillators, motion triggers and joint-angle feedback.
 
 Implements Eqs 1-7 of "CPG-Based Manipulation: Adaptive Switchings of Grasping Fingers by
-Joint Angle Feedback" with the readings fixed in SPEC.md (inhibitory coupling, signed joint
+Joint Angle Feedback" with the readings recorded in docs/paper_readings.md (inhibitory coupling, signed joint
 margins, per-group feedback). Units: seconds for times, radians for angles; neuron states
 are dimensionless.
 

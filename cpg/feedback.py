@@ -1,4 +1,4 @@
-"""Joint margins and joint-angle feedback (Eqs 4-7, SPEC 2).
+"""Joint margins and joint-angle feedback (Eqs 4-7, docs/paper_readings.md §2).
 
 * Eq 4 (signed reading): ``m_ij = min(theta_ij - Cmin_j, Cmax_j - theta_ij)`` [rad]; negative
   means the joint is past a limit. The printed ``min(|.|, |.|)`` would turn positive again
@@ -70,7 +70,7 @@ class JointLimits:
         return len(self.lower)
 
 
-#: Table I with the SPEC 2 reading of joint 2 (10 deg to 80 deg).
+#: Table I with the docs/paper_readings.md §2 reading of joint 2 (10 deg to 80 deg).
 PAPER_LIMITS = JointLimits(
     lower=(-np.pi / 9, np.pi / 18, 0.0),
     upper=(np.pi / 9, 4 * np.pi / 9, np.pi / 2),

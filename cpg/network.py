@@ -2,7 +2,7 @@
 
 ``W[i, j]`` is the weight from neuron ``j`` to neuron ``i`` in Eq 1; a **negative** weight is
 inhibitory. The paper's Table I prints the magnitude 1.8 of a *mutual inhibition* network, so
-the preset :func:`mutual_inhibition` uses ``W_12 = W_21 = -1.8`` (SPEC 1).
+the preset :func:`mutual_inhibition` uses ``W_12 = W_21 = -1.8`` (docs/paper_readings.md §1).
 """
 
 from __future__ import annotations
@@ -175,7 +175,7 @@ def oscillation_condition(params: MatsuokaParams, inhibition: float) -> bool:
     Returns
     -------
     bool
-        ``1 + tau / tau' < a < 1 + beta`` (Matsuoka 1985; SPEC 1).
+        ``1 + tau / tau' < a < 1 + beta`` (Matsuoka 1985; docs/paper_readings.md §1).
     """
     a = float(inhibition)
     return 1.0 + params.tau / params.tau_prime < a < 1.0 + params.beta

@@ -1,4 +1,4 @@
-"""Motion triggers (contact / return commands) and finger-group flags (SPEC 1).
+"""Motion triggers (contact / return commands) and finger-group flags (docs/paper_readings.md §1).
 
 * A **contact command** of neuron ``i`` is the instant its output ``y_i`` rises from 0 to a
   positive value, i.e. ``u_i`` crosses 0 upwards.

@@ -7,7 +7,7 @@ and the joint limits stay those of ``graspopt.hand.DEFAULT_GEOMETRY``). One para
 both diameters. Each evaluation runs two 60 s episodes through the compiled closed loop (about
 15 ms), so the whole calibration takes about half a minute.
 
-Objective: the largest relative error of the eight figures of SPEC 6 (cycle, contact period,
+Objective: the largest relative error of the eight figures of docs/paper_readings.md §6 (cycle, contact period,
 non-contact period and rotation per cycle, for 50 mm and 75 mm together), measured on steady
 cycles (``warmup`` seconds simulated and dropped first), plus 0.1 x the mean error (ties) and
 a penalty for violating the paper's qualitative claims: one unit per claim that fails as
@@ -41,7 +41,7 @@ from graspopt.hand import DEFAULT_GEOMETRY, contact_targets, ik_closed_form
 from sim2d import Scenario, SimError, check_output_file, run_episode
 
 ROOT = Path(__file__).resolve().parent.parent
-TARGETS = {  # SPEC 6: cycle, contact, non-contact [s], rotation per cycle [rad]
+TARGETS = {  # docs/paper_readings.md §6: cycle, contact, non-contact [s], rotation per cycle [rad]
     0.050: (7.9, 5.0, 2.9, math.pi / 3),
     0.075: (6.3, 3.5, 2.8, math.pi / 4),
 }
@@ -214,7 +214,7 @@ def _main(argv: list[str] | None = None) -> int:
 
     data = sc.to_dict()
     data["calibration"] = {
-        "objective": "max relative error of the 8 SPEC 6 figures + 0.1 * mean, both diameters",
+        "objective": "max relative error of the 8 docs/paper_readings.md §6 figures + 0.1 * mean, both diameters",
         "value": best,
         "worst_error": float(e.max()),
         "parameters": list(PARAMS),

@@ -1,7 +1,7 @@
 """Reproduce the paper's experiment (Sec. IV, Fig 9) with the calibrated default scenario.
 
 Runs the closed loop (CPG -> triggers -> phases -> Eq 12 -> Eq 11 -> IK -> margins -> S) for
-the 50 mm and 75 mm cylinders, prints the SPEC 6 table beside the paper's figures with the
+the 50 mm and 75 mm cylinders, prints the docs/paper_readings.md §6 table beside the paper's figures with the
 relative error of each, checks the paper's qualitative claims, and writes
 
 * ``fig9_analog.png``: y1, S1, w_oz and joint 1 against its limit, 30 s, both diameters;
@@ -31,7 +31,7 @@ from sim2d import MissingExtraError, SimError, check_output_dir, default_scenari
 from sim2d.render import plot_fig9
 
 ROOT = Path(__file__).resolve().parent
-PAPER = {  # SPEC 6
+PAPER = {  # docs/paper_readings.md §6
     "cycle of the N1 contact command (A to C) [s]": (7.9, 6.3, "cycle"),
     "contact period (A to B) [s]": (5.0, 3.5, "contact_period"),
     "non-contact period (B to C) [s]": (2.9, 2.8, "non_contact_period"),

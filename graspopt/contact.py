@@ -1,4 +1,4 @@
-"""Contacts: position, inward normal, friction and the contact model (SPEC 3).
+"""Contacts: position, inward normal, friction and the contact model (docs/paper_readings.md §3).
 
 Each grasping contact ``i`` contributes unknowns expressed in its local frame
 ``R_i = [n_i, t1_i, t2_i]`` (columns; world frame): the normal force ``f_n`` [N], the

@@ -1,6 +1,6 @@
 """The CPG rotation controller: finger-group phase machines, Eq 11-12, joint-margin feedback.
 
-Data flow of one control tick (DESIGN): CPG state -> triggers -> phases -> Eq 12 object
+Data flow of one control tick: CPG state -> triggers -> phases -> Eq 12 object
 velocity -> Eq 11 fingertip targets -> closed-form IK -> joint margins -> feedback ``S`` ->
 ``cpg.step``.
 

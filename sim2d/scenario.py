@@ -108,7 +108,7 @@ class Scenario:
     k_w : float
         Eq 12 gain [rad/s per unit of neuron output].
     feedback : {"group", "role"}
-        Reading of Eqs 6-7 (SPEC 2; "group" is the default).
+        Reading of Eqs 6-7 (docs/paper_readings.md §2; "group" is the default).
     approach_distance : float
         Radial stand-off of a free fingertip from the surface [m].
     approach_speed, release_speed : float

@@ -4,7 +4,7 @@ Map (raw name -> :class:`~graspopt.Status`): ``Solved`` -> optimal; ``AlmostSolv
 optimal if the recomputed residuals pass, else numerical failure; ``PrimalInfeasible`` /
 ``AlmostPrimalInfeasible`` (and ``InsufficientProgress``, ``NumericalError``,
 ``MaxIterations``) -> infeasible when the equilibrium multipliers verify as a certificate,
-otherwise the problem is re-checked with its feasibility version (SPEC 7);
+otherwise the problem is re-checked with its feasibility version (docs/paper_readings.md §7);
 ``DualInfeasible`` / ``AlmostDualInfeasible`` -> unbounded; anything else -> numerical failure.
 """
 
@@ -97,7 +97,7 @@ def interpret(
 def _confirm(
     backend: str, problem: GraspProblem, common: dict[str, Any], resolve: Callable[[GraspProblem], Solution]
 ) -> Solution:
-    """Confirm a doubtful infeasibility with the pure feasibility version (SPEC 7)."""
+    """Confirm a doubtful infeasibility with the pure feasibility version (docs/paper_readings.md §7)."""
     if problem.objective.kind is ObjectiveKind.FEASIBILITY:
         return Solution.from_x(problem, None, Status.NUMERICAL_FAILURE, backend, **common)
     feas = problem.with_objective(Objective.feasibility())

@@ -9,7 +9,7 @@ their tangential force (torsion) fixed to 0 through variable bounds.
 
 Polishing: the squared cone's gradient vanishes at its apex, so a contact that ends up there
 (no force, or for ``MAX_MARGIN`` a normal force equal to the margin) converges slowly and keeps
-``||f_t||`` of about ``sqrt(tol)`` (1e-5 here; SPEC 7), with objective errors of the same
+``||f_t||`` of about ``sqrt(tol)`` (1e-5 here; docs/paper_readings.md §7), with objective errors of the same
 relative size. When any contact ends with ``f_n - t <`` :data:`APEX_TOL`, its tangential force
 and torsion are fixed to zero and the problem is solved again from the first solution; the
 polished solution is kept when its residuals are no worse.
@@ -17,7 +17,7 @@ polished solution is kept when its residuals are no worse.
 Tolerances: IPOPT ``tol = 1e-10``, ``constr_viol_tol = 1e-12`` by default (options override;
 the squared cone turns a violation of 1e-12 into about 1e-12 / (2 mu f_n) in newtons).
 The smooth cone's gradient vanishes at its apex, so a contact that carries no force converges
-slowly there; SPEC 7 measured errors up to about 2e-5 relative in such cases.
+slowly there; docs/paper_readings.md §7 measured errors up to about 2e-5 relative in such cases.
 
 Infeasibility: IPOPT's own verdict is not a proof, so when no attempt converges the backend
 solves the separation problem of :mod:`graspopt.solution` (maximise ``L(y) - y.w``) as a

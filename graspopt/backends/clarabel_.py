@@ -1,7 +1,7 @@
 """Clarabel backend: the conic programme of :mod:`._conic` passed to Clarabel directly.
 
 The solver object is built once per structure; later solves only push new numbers through
-``DefaultSolver.update`` (presolve off, explicit zeros kept, SPEC 7), which makes this the fast
+``DefaultSolver.update`` (presolve off, explicit zeros kept, docs/paper_readings.md §7), which makes this the fast
 path for control loops. Clarabel's default tolerances are used unless overridden through
 options (``tol_gap_abs``, ``tol_feas``, ... any ``DefaultSettings`` field).
 

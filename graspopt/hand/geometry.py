@@ -1,6 +1,6 @@
 """Geometry of the paper's hand: 4 fingers, 3 joints each, palm down over a vertical cylinder.
 
-Structure (SPEC 4): finger ``i`` has its base at ``(R_b cos psi_i, R_b sin psi_i, z_g + H)``
+Structure (docs/paper_readings.md §4): finger ``i`` has its base at ``(R_b cos psi_i, R_b sin psi_i, z_g + H)``
 (``psi_i`` = 0, 90, 180, 270 deg) with a base frame ``x_b`` pointing at the object axis,
 ``z_b`` pointing down (-z world) and ``y_b = z_b x x_b`` (the counter-clockwise tangent).
 Joint 1 rotates about ``z_b`` (parallel to the object axis), so positive angles move the tip
@@ -34,7 +34,7 @@ from ..errors import ParameterError
 
 __all__ = ["DEFAULT_GEOMETRY", "HandGeometry", "PAPER_JOINT_LOWER", "PAPER_JOINT_UPPER"]
 
-#: Table I with the SPEC 2 reading of joint 2 (10 deg to 80 deg) [rad]
+#: Table I with the docs/paper_readings.md §2 reading of joint 2 (10 deg to 80 deg) [rad]
 PAPER_JOINT_LOWER = (-math.pi / 9, math.pi / 18, 0.0)
 PAPER_JOINT_UPPER = (math.pi / 9, 4 * math.pi / 9, math.pi / 2)
 

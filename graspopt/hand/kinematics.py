@@ -124,7 +124,7 @@ def ik_closed_form(geom: HandGeometry, targets: ArrayLike, residual: bool = True
 
 
 def joint_margins(geom: HandGeometry, q: ArrayLike) -> NDArray[np.float64]:
-    """Signed joint margins ``min(q - lower, upper - q)`` [rad] (SPEC 2), shape (..., F, 3)."""
+    """Signed joint margins ``min(q - lower, upper - q)`` [rad] (docs/paper_readings.md §2), shape (..., F, 3)."""
     qq = np.asarray(q, dtype=float)
     _check(qq, geom)
     lo, hi = geom.limits

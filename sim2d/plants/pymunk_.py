@@ -4,7 +4,7 @@ Top view (the grasp plane). The object is a dynamic disk pinned at the origin, w
 bearing friction ``bearing_friction`` (a damped rotary spring of zero stiffness) and a Coulomb
 load torque ``load_torque`` (a motor of rate 0 whose torque is capped at the load). Each
 fingertip is a small *dynamic* disk (kinematic shapes pushed into a dynamic body give unphysical
-contact forces, SPEC 7) pulled by a force-limited pivot joint towards a kinematic control body
+contact forces, docs/paper_readings.md §7) pulled by a force-limited pivot joint towards a kinematic control body
 that the plant moves once per control tick (no Python work per physics step):
 
 * free fingers: the control body follows the controller's target; the joint's force limit
