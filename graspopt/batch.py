@@ -42,6 +42,8 @@ def _array(
     name: str, value: ArrayLike, shape: tuple[int, ...], low: float | None = None, inf_ok: bool = False
 ) -> NDArray[np.float64]:
     """Return ``value`` as a float array broadcast to ``shape``; every entry checked."""
+    if value is None or isinstance(value, (str, bytes)):
+        raise ParameterError(name, type(value).__name__, "a real array")
     try:
         a = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError, OverflowError):
@@ -129,6 +131,8 @@ class GraspBatch:
         B, k = pos.shape[:2]
         s(self, "positions", np.ascontiguousarray(pos))
         s(self, "normals", _units("normals", self.normals, (B, k, 3)))
+        if not isinstance(self.models, (str, Sequence)):
+            raise ParameterError("models", type(self.models).__name__, "a model name or one per contact")
         names = [self.models] * k if isinstance(self.models, str) else list(self.models)
         if len(names) != k:
             raise ShapeError("models", names, f"one model per contact ({k})")

@@ -94,8 +94,8 @@ def kernel_ready(lanes: int) -> bool:
     """Whether the kernel variant for ``lanes`` lanes can run without compiling first.
 
     True when this process already ran it, or when numba's cache holds a compiled entry for
-    it whose source is current (numba's own index; the entry's CPU target is not compared, so
-    a cache shared with another kind of machine may still compile once).
+    it whose source is current and whose CPU target (name and feature string, as numba's
+    codegen would choose them now, without starting it) is this process's: numba's own index.
     """
     if lanes in _READY:
         return True
@@ -104,11 +104,21 @@ def kernel_ready(lanes: int) -> bool:
     from ..ipm import kernel as kern
 
     try:
+        import llvmlite.binding as ll
+        from numba.core import codegen
+        from numba.core import config as _config
+
+        cfg: Any = _config
+        target = (cfg.CPU_NAME or ll.get_host_cpu_name(), cfg.CPU_FEATURES or codegen.get_host_cpu_features())
         disp: Any = kern.solve_batch
         index = disp._cache._cache_file._load_index()  # numba's cache index: {(signature, target): ...}
     except Exception:  # noqa: BLE001 - an unreadable cache only means "not ready"
         return False
-    return any(getattr(key[0][0], "count", None) == lanes for key in index if isinstance(key, tuple) and key)
+    return any(
+        getattr(k[0][0], "count", None) == lanes and tuple(k[1][1:]) == target
+        for k in index
+        if isinstance(k, tuple) and len(k) >= 2
+    )
 
 
 @dataclass(frozen=True)

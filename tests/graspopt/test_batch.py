@@ -127,3 +127,19 @@ def test_infeasible_rows_are_proven_like_every_backend(model):
         assert back[b].certificate.verified
         np.testing.assert_allclose(back[b].certificate.direction, sols[b].certificate.direction, atol=1e-12)
         assert back[b].certificate.gap == pytest.approx(sols[b].certificate.gap, rel=1e-9, abs=1e-12)
+
+
+def test_wrong_types_are_typed_errors():
+    pos = np.zeros((2, 2, 3))
+    nrm = np.zeros((2, 2, 3))
+    nrm[..., 0] = 1.0
+    for kw, field in (
+        (dict(positions="abc", normals=nrm), "positions"),
+        (dict(positions=pos, normals=None), "normals"),
+    ):
+        with pytest.raises(go.ParameterError, match=field):
+            go.GraspBatch(**kw)
+    with pytest.raises(go.ParameterError, match="models"):
+        go.GraspBatch(pos, nrm, models=3)
+    with pytest.raises(go.ParameterError, match="objective"):
+        go.GraspBatch(pos, nrm, objective="min_normal")
