@@ -270,9 +270,13 @@ def valid_points(out: Path, points: list[dict[str, Any]], base: Scenario, column
             ids = df["point"].to_numpy()
             if len(df) == 0 or not np.issubdtype(ids.dtype, np.integer):
                 raise ValueError("no rows" if len(df) == 0 else "point ids are not integers")
+            if len(set(ids.tolist())) != len(ids):
+                raise ValueError("a point id appears twice")
             for pid, h in zip(ids.tolist(), df["scenario_hash"].tolist()):
-                if not 0 <= pid < len(points) or pid in done:
-                    raise ValueError(f"point {pid} is {'outside the grid' if pid in done or pid >= 0 else 'negative'}")
+                if pid in done:
+                    raise ValueError(f"point {pid} is already in another part")
+                if not 0 <= pid < len(points):
+                    raise ValueError(f"point {pid} is outside the grid of {len(points)} points")
                 if pid not in expected:
                     expected[pid] = point_scenario(base, points[pid]).digest()
                 if h != expected[pid]:

@@ -121,3 +121,15 @@ def test_parts_without_manifest_refused(reference, tmp_path):
     shutil.copytree(reference, out)
     (out / "manifest.json").unlink()
     one_line_error(sweep(*GRID, "--out", str(out), "--resume"), "manifest.json")
+
+
+def test_a_copied_part_is_not_counted_twice(reference, tmp_path):
+    import sweep as sw
+
+    out = tmp_path / "s"
+    shutil.copytree(reference, out)
+    shutil.copy(out / "part-0000001.parquet", out / "part-0000009.parquet")  # the same rows again
+    r = sweep(*GRID, "--out", str(out), "--resume")
+    assert r.returncode == 0, r.stderr
+    assert "already in another part" in r.stderr
+    pd.testing.assert_frame_equal(sw.load_table(out), sw.load_table(reference))
