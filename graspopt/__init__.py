@@ -37,6 +37,7 @@ from .metrics import (
     singular_values,
 )
 from .problem import GraspProblem, Objective, ObjectiveKind, Structure, skew
+from .sensitivity import Sensitivities, sensitivities
 from .solution import (
     Certificate,
     Residuals,
@@ -91,6 +92,8 @@ __all__ = [
     "verify_certificate",
     "BatchResult",
     "GraspBatch",
+    "Sensitivities",
+    "sensitivities",
 ]
 
 __version__ = "0.1.0"

@@ -275,6 +275,9 @@ class Solution:
         The backend's own status string.
     problem : GraspProblem
         The problem solved.
+    conic : tuple of ndarray or None
+        ``(x, z)``, the conic form's primal (with the margin variable) and dual at the answer,
+        for backends that solve that form (native, clarabel); used by :func:`graspopt.sensitivities`.
     """
 
     status: Status
@@ -285,6 +288,7 @@ class Solution:
     iterations: int
     raw_status: str
     problem: GraspProblem = field(repr=False, compare=False)
+    conic: tuple[NDArray[np.float64], NDArray[np.float64]] | None = field(default=None, repr=False, compare=False)
 
     @cached_property
     def _split(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -365,14 +369,19 @@ class Solution:
         iterations: int,
         raw_status: str,
         certificate: Certificate | None = None,
+        conic: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     ) -> Solution:
-        """Assemble a solution (derived quantities are computed on access)."""
+        """Assemble a solution (derived quantities are computed on access).
+
+        ``conic`` is the primal-dual pair ``(x, z)`` of the conic form (:mod:`graspopt.backends._conic`)
+        when the backend solved that form (native, clarabel): :func:`graspopt.sensitivities` needs it.
+        """
         if x is None:
             xv = np.full(problem.n_vars, np.nan)
         else:
             xv = np.array(x, dtype=float)
         xv.setflags(write=False)
-        return cls(status, backend, xv, certificate, solve_time, iterations, raw_status, problem)
+        return cls(status, backend, xv, certificate, solve_time, iterations, raw_status, problem, conic)
 
     def summary(self) -> str:
         """Multi-line human-readable report."""

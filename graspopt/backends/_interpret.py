@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from ..problem import GraspProblem, Objective, ObjectiveKind
 from ..solution import Solution, Status, verify_certificate
+from ._conic import program
 
 __all__ = ["ACCEPT_TOL", "interpret"]
 
@@ -73,7 +74,12 @@ def interpret(
     common: dict[str, Any] = {"solve_time": elapsed, "iterations": iterations, "raw_status": raw_status or name}
     if name in ("Solved", "AlmostSolved") and x is not None:
         xv = np.asarray(x)[:nx]
-        out = Solution.from_x(problem, xv, Status.OPTIMAL, backend, **common)
+        conic = None
+        if z is not None:
+            prog = program(problem.structure)
+            if np.shape(x) == (prog.n,) and np.shape(z) == (prog.m,):  # the full conic pair
+                conic = (np.array(x, dtype=float), np.array(z, dtype=float))
+        out = Solution.from_x(problem, xv, Status.OPTIMAL, backend, conic=conic, **common)
         if name == "AlmostSolved" and out.residuals is not None:
             scale = 1.0 + float(np.linalg.norm(problem.required_wrench())) + float(np.abs(xv).max(initial=0.0))
             if out.residuals.max > ACCEPT_TOL * scale:

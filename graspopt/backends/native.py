@@ -363,13 +363,13 @@ class NativeSolver(ReusableSolver):
     def _solution(self, problem: GraspProblem, res: NativeResult, k: int, elapsed: float) -> Solution:
         code = int(res.status[k])
         tau = float(res.tau[k])
-        x = res.x[k, : self._nx] / tau if code in (0, 5) and tau > 0 else None
+        x = res.x[k] / tau if code in (0, 5) and tau > 0 else None  # with the margin variable
         return interpret(
             self.name,
             problem,
             STATUS_NAMES[code],
             x,
-            res.z[k],
+            res.z[k] / tau if x is not None else res.z[k],  # a certificate candidate is only a direction
             elapsed=elapsed,
             iterations=int(res.iterations[k]),
             resolve=self._resolve,

@@ -1,0 +1,86 @@
+"""graspopt.sensitivities: envelope-theorem gradients against central finite differences."""
+
+import numpy as np
+import pytest
+
+import graspopt as go
+from tests.graspopt.helpers import random_feasible
+
+TIGHT = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}
+H = 1e-6
+
+
+def value(p):
+    sol = go.solve(p, backend="clarabel", **TIGHT)
+    assert sol.ok, sol.status
+    return sol.objective
+
+
+def rebuild(p, i=None, **change):
+    cs = list(p.contacts)
+    if i is not None:
+        c = cs[i]
+        kw = dict(
+            position=c.position, normal=c.normal, mu=c.mu, model=c.model, mu_t=c.mu_t, f_min=c.f_min, f_max=c.f_max
+        )
+        kw.update(change)
+        cs[i] = go.Contact(**kw)
+        change = {}
+    loads = {"f_ext": p.f_ext, "r_ext": p.r_ext, "m_ext": p.m_ext, **change}
+    return go.GraspProblem(tuple(cs), objective=p.objective, **loads)
+
+
+def central(make):
+    return (value(make(H)) - value(make(-H))) / (2 * H)
+
+
+def close(fd, g):
+    assert abs(fd - g) <= 2e-4 * (1.0 + abs(g)), (fd, g)
+
+
+@pytest.mark.parametrize("model", ["point", "soft_linear", "soft_elliptic"])
+@pytest.mark.parametrize(
+    "objective", [go.Objective.min_normal(), go.Objective.min_squared(), go.Objective.max_margin(8.0)]
+)
+def test_gradients_match_finite_differences(model, objective):
+    pytest.importorskip("clarabel")
+    p = random_feasible(np.random.default_rng(3), 4, model, objective)
+    sol = go.solve(p, backend="clarabel", **TIGHT)
+    g = go.sensitivities(sol)
+    assert g.strict and g.objective == pytest.approx(sol.objective)
+    for j in range(3):
+        e = np.eye(3)[j]
+        close(central(lambda t: rebuild(p, f_ext=p.f_ext + t * e)), g.f_ext[j])
+        close(central(lambda t: rebuild(p, m_ext=p.m_ext + t * e)), g.m_ext[j])
+        close(central(lambda t: rebuild(p, r_ext=p.r_ext + t * e)), g.r_ext[j])
+        close(central(lambda t: rebuild(p, 1, position=p.contacts[1].position + t * e)), g.positions[1, j])
+    close(central(lambda t: rebuild(p, 2, mu=p.contacts[2].mu + t)), g.mu[2])
+    if model != "point":
+        close(central(lambda t: rebuild(p, 0, mu_t=p.contacts[0].mu_t + t)), g.mu_t[0])
+    n = p.contacts[0].normal
+    for axis in ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0]):
+        u = np.cross(n, axis)
+        u /= np.linalg.norm(u)
+        close(central(lambda t: rebuild(p, 0, normal=n * np.cos(t) + u * np.sin(t))), g.normals[0] @ u)
+    assert np.allclose(np.einsum("ij,ij->i", g.normals, [c.normal for c in p.contacts]), 0.0, atol=1e-12)
+
+
+def test_native_and_clarabel_give_the_same_gradients():
+    p = random_feasible(np.random.default_rng(5), 4, "soft_elliptic", go.Objective.min_normal())
+    a = go.sensitivities(go.solve(p, backend="native", **TIGHT))
+    b = go.sensitivities(go.solve(p, backend="clarabel", **TIGHT))
+    for name in ("positions", "normals", "mu", "mu_t", "f_ext", "r_ext", "m_ext"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-5, atol=1e-6)
+    # at the default tolerances (1e-8) the duals, hence the gradients, are good to about 1e-4
+    c = go.sensitivities(go.solve(p, backend="native"))
+    np.testing.assert_allclose(c.positions, b.positions, rtol=1e-3, atol=1e-3)
+
+
+def test_refused_where_no_conic_dual_or_not_optimal():
+    rng = np.random.default_rng(6)
+    p = random_feasible(rng, 3, "point")
+    with pytest.raises(go.ParameterError, match="native or clarabel"):
+        go.sensitivities(go.solve(p, backend="cvxpy"))
+    bad = go.GraspProblem(p.contacts[:1], f_ext=[0, 0, -1.0])
+    with pytest.raises(go.ParameterError, match="optimal"):
+        go.sensitivities(go.solve(bad, backend="clarabel"))
