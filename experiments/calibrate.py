@@ -24,7 +24,6 @@ Usage: ``python experiments/calibrate.py [--quick] [--out sim2d/data/default_sce
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from dataclasses import replace
@@ -39,12 +38,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # reproduce_paper's cl
 from graspopt.cli import OneLineParser, guarded
 from graspopt.hand import DEFAULT_GEOMETRY, contact_targets, ik_closed_form
 from sim2d import Scenario, SimError, check_output_file, run_episode
+from sim2d.paper import targets
 
 ROOT = Path(__file__).resolve().parent.parent
-TARGETS = {  # docs/paper_readings.md §6: cycle, contact, non-contact [s], rotation per cycle [rad]
-    0.050: (7.9, 5.0, 2.9, math.pi / 3),
-    0.075: (6.3, 3.5, 2.8, math.pi / 4),
-}
+TARGETS = targets()  # docs/paper_readings.md §6: cycle, contact, non-contact [s], rotation per cycle [rad]
 NAMES = ("cycle", "contact period", "non-contact period", "rotation per cycle")
 PARAMS = ("k_s", "k_w", "back_speed", "approach_distance", "base_radius", "base_height", "l2", "l3")
 BOUNDS = [

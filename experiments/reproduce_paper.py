@@ -17,7 +17,6 @@ Usage: ``python experiments/reproduce_paper.py [--out DIR] [--quick] [--plants k
 from __future__ import annotations
 
 import importlib.util
-import math
 import sys
 import time
 from pathlib import Path
@@ -28,15 +27,11 @@ import cpg
 from cpg.__main__ import plot_fig5b
 from graspopt.cli import OneLineParser, guarded
 from sim2d import MissingExtraError, SimError, check_output_dir, default_scenario, run_episode
+from sim2d.paper import FIGURES
 from sim2d.render import plot_fig9
 
 ROOT = Path(__file__).resolve().parent
-PAPER = {  # docs/paper_readings.md §6
-    "cycle of the N1 contact command (A to C) [s]": (7.9, 6.3, "cycle"),
-    "contact period (A to B) [s]": (5.0, 3.5, "contact_period"),
-    "non-contact period (B to C) [s]": (2.9, 2.8, "non_contact_period"),
-    "object rotation per cycle [rad]": (math.pi / 3, math.pi / 4, "rotation_per_cycle"),
-}
+PAPER = {f.label: (f.at_50mm, f.at_75mm, f.metric) for f in FIGURES}  # docs/paper_readings.md §6
 
 
 def qualitative(ep50, ep75) -> list[tuple[str, bool, str]]:
