@@ -133,8 +133,11 @@ class Structure:
 
     @property
     def n_vars(self) -> int:
-        """Number of force unknowns (without the margin variable)."""
-        return sum(m.n_vars for m in self.models)
+        """Number of force unknowns (without the margin variable; computed once)."""
+        nv = self.__dict__.get("_n_vars")
+        if nv is None:
+            nv = self.__dict__["_n_vars"] = sum(m.n_vars for m in self.models)
+        return nv
 
     @property
     def offsets(self) -> tuple[int, ...]:
@@ -159,6 +162,19 @@ class Structure:
         if self.budget != other.budget:
             diffs.append(f"normal budget present {self.budget} vs {other.budget}")
         return "; ".join(diffs) or "none"
+
+
+_STRUCTURES: dict[Structure, Structure] = {}
+
+
+def _interned(st: Structure) -> Structure:
+    """Return the one shared instance of ``st`` (its cached properties are then computed once)."""
+    got = _STRUCTURES.get(st)
+    if got is None:
+        if len(_STRUCTURES) >= 4096:
+            _STRUCTURES.clear()
+        got = _STRUCTURES[st] = st
+    return got
 
 
 def cross3(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -237,11 +253,13 @@ class GraspProblem:
 
     def _make_structure(self) -> Structure:
         obj = self.objective
-        return Structure(
-            models=tuple(c.model for c in self.contacts),
-            upper=tuple(math.isfinite(c.f_max) for c in self.contacts),
-            objective=obj.kind,
-            budget=obj.kind is ObjectiveKind.MAX_MARGIN and math.isfinite(obj.normal_budget),
+        return _interned(
+            Structure(
+                models=tuple(c.model for c in self.contacts),
+                upper=tuple(math.isfinite(c.f_max) for c in self.contacts),
+                objective=obj.kind,
+                budget=obj.kind is ObjectiveKind.MAX_MARGIN and math.isfinite(obj.normal_budget),
+            )
         )
 
     @property
@@ -249,7 +267,7 @@ class GraspProblem:
         """Number of force unknowns (computed once)."""
         nv = self.__dict__.get("_n_vars")
         if nv is None:
-            nv = self.__dict__["_n_vars"] = sum(c.n_vars for c in self.contacts)
+            nv = self.__dict__["_n_vars"] = self.structure.n_vars  # structures are shared by a batch
         return nv
 
     def grasp_matrix(self) -> NDArray[np.float64]:

@@ -18,7 +18,6 @@ from numpy.typing import NDArray
 
 from ..problem import GraspProblem, Objective, ObjectiveKind
 from ..solution import Solution, Status, verify_certificate
-from ._conic import program
 
 __all__ = ["ACCEPT_TOL", "interpret"]
 
@@ -45,6 +44,7 @@ def interpret(
     iterations: int,
     resolve: Callable[[GraspProblem], Solution],
     raw_status: str | None = None,
+    conic_pair: bool = False,
 ) -> Solution:
     """Turn a raw conic answer into a :class:`~graspopt.Solution`.
 
@@ -69,16 +69,15 @@ def interpret(
     raw_status : str, optional
         The backend's own status text, recorded in the solution (default ``name``), for
         backends whose vocabulary was mapped onto Clarabel's names.
+    conic_pair : bool
+        ``x`` and ``z`` are the full primal-dual pair of the conic form of :mod:`._conic`
+        (native, clarabel): an optimal solution keeps them for :func:`graspopt.sensitivities`.
     """
     nx = problem.n_vars
     common: dict[str, Any] = {"solve_time": elapsed, "iterations": iterations, "raw_status": raw_status or name}
     if name in ("Solved", "AlmostSolved") and x is not None:
         xv = np.asarray(x)[:nx]
-        conic = None
-        if z is not None:
-            prog = program(problem.structure)
-            if np.shape(x) == (prog.n,) and np.shape(z) == (prog.m,):  # the full conic pair
-                conic = (np.array(x, dtype=float), np.array(z, dtype=float))
+        conic = (np.asarray(x, dtype=float), np.asarray(z, dtype=float)) if conic_pair and z is not None else None
         out = Solution.from_x(problem, xv, Status.OPTIMAL, backend, conic=conic, **common)
         if name == "AlmostSolved" and out.residuals is not None:
             scale = 1.0 + float(np.linalg.norm(problem.required_wrench())) + float(np.abs(xv).max(initial=0.0))

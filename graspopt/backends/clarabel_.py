@@ -99,4 +99,5 @@ class ClarabelSolver(ReusableSolver):
             elapsed=elapsed,
             iterations=int(sol.iterations),
             resolve=lambda p: ClarabelSolver(p, **self._options).solve(p),
+            conic_pair=True,
         )

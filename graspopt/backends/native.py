@@ -373,6 +373,7 @@ class NativeSolver(ReusableSolver):
             elapsed=elapsed,
             iterations=int(res.iterations[k]),
             resolve=self._resolve,
+            conic_pair=True,
         )
 
     def solve_batch(self, problems: Sequence[GraspProblem], warm_start: NativeResult | None = None) -> list[Solution]:
