@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from .contact import NORMAL_TOLERANCE, Contact, ContactModel, FreeContact, row_norms, tangent_frames
 from .errors import ParameterError, ShapeError
 from .problem import GraspProblem, Objective, ObjectiveKind, Structure
-from .solution import FRICTIONLESS_TOL, Certificate, Solution, Status
+from .solution import Certificate, Solution, Status, margins_of
 
 __all__ = ["STATUS_CODES", "BatchResult", "GraspBatch"]
 
@@ -421,26 +421,9 @@ class BatchResult:
     def margins(self) -> NDArray[np.float64]:
         """Friction margins ``f_n - f_req`` [N], shape (B, k) (as :func:`~graspopt.friction_margins`)."""
         local, tor = self._split()
-        fn = local[..., 0]
-        ft = row_norms(local[..., 1:])
-        mu, mut = np.asarray(self.batch.mu), np.asarray(self.batch.mu_t)
-
-        def ratio(num: NDArray[np.float64], coef: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.float64]:
-            with np.errstate(divide="ignore", invalid="ignore"):
-                zero_ok = np.where(num <= FRICTIONLESS_TOL * (1.0 + np.abs(f)), 0.0, np.inf)
-                return np.where(coef > 0, num / np.where(coef > 0, coef, 1.0), zero_ok)
-
-        req = np.empty_like(fn)
-        for i, m in enumerate(self.batch.structure.models):
-            if m is ContactModel.POINT:
-                req[:, i] = ratio(ft[:, i], mu[:, i], fn[:, i])
-            elif m is ContactModel.SOFT_LINEAR:
-                req[:, i] = np.maximum(
-                    ratio(ft[:, i], mu[:, i], fn[:, i]), ratio(np.abs(tor[:, i]), mut[:, i], fn[:, i])
-                )
-            else:
-                req[:, i] = np.hypot(ft[:, i] / mu[:, i], tor[:, i] / mut[:, i])
-        return fn - req
+        return margins_of(
+            self.batch.structure.models, np.asarray(self.batch.mu), np.asarray(self.batch.mu_t), local, tor
+        )
 
     @property
     def objective(self) -> NDArray[np.float64]:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -204,27 +205,47 @@ def friction_margins(problem: GraspProblem, local: ArrayLike, torsions: ArrayLik
     zero: up to :data:`FRICTIONLESS_TOL` it needs no normal force, beyond it the margin is
     ``-inf`` (no normal force suffices; the cone residual reports the violation).
     """
-    loc = np.asarray(local, dtype=float)
-    tor = np.asarray(torsions, dtype=float)
-    out = np.empty(len(problem.contacts))
-    for i, c in enumerate(problem.contacts):
-        fn, ft = loc[i, 0], float(np.linalg.norm(loc[i, 1:]))
+    cs = problem.contacts
+    loc = np.asarray(local, dtype=float)[None]
+    tor = np.asarray(torsions, dtype=float)[None]
+    mu = np.array([[c.mu for c in cs]])
+    mut = np.array([[c.mu_t for c in cs]])
+    return margins_of(tuple(c.model for c in cs), mu, mut, loc, tor)[0]
 
-        def ratio(num: float, coef: float, fn: float = fn) -> float:
-            if coef > 0:
-                return num / coef
-            # frictionless (mu = 0) or torsion-free (mu_t = 0): the cone asks for zero, which a
-            # solver meets to its tolerance; a larger value needs an infinite normal force
-            return 0.0 if num <= FRICTIONLESS_TOL * (1.0 + abs(fn)) else math.inf
 
-        if c.model is ContactModel.POINT:
-            req = ratio(ft, c.mu)
-        elif c.model is ContactModel.SOFT_LINEAR:
-            req = max(ratio(ft, c.mu), ratio(abs(tor[i]), c.mu_t))
+def margins_of(
+    models: Sequence[ContactModel],
+    mu: NDArray[np.float64],
+    mu_t: NDArray[np.float64],
+    local: NDArray[np.float64],
+    torsions: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Friction margins of a batch, shape (B, k): ``local`` (B, k, 3), ``mu``, ``mu_t``, ``torsions`` (B, k).
+
+    The one implementation of the margin (see :func:`friction_margins`), for single problems and
+    :class:`~graspopt.GraspBatch` alike.
+    """
+    fn = local[..., 0]
+    ft = np.sqrt((local[..., 1:] ** 2).sum(axis=-1))
+
+    def ratio(num: NDArray[np.float64], coef: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.float64]:
+        # frictionless (mu = 0) or torsion-free (mu_t = 0): the cone asks for zero, which a
+        # solver meets to its tolerance; a larger value needs an infinite normal force
+        with np.errstate(divide="ignore", invalid="ignore"):
+            zero_ok = np.where(num <= FRICTIONLESS_TOL * (1.0 + np.abs(f)), 0.0, np.inf)
+            return np.where(coef > 0, num / np.where(coef > 0, coef, 1.0), zero_ok)
+
+    req = np.empty_like(fn)
+    for i, m in enumerate(models):
+        if m is ContactModel.POINT:
+            req[:, i] = ratio(ft[:, i], mu[:, i], fn[:, i])
+        elif m is ContactModel.SOFT_LINEAR:
+            req[:, i] = np.maximum(
+                ratio(ft[:, i], mu[:, i], fn[:, i]), ratio(np.abs(torsions[:, i]), mu_t[:, i], fn[:, i])
+            )
         else:
-            req = math.hypot(ft / c.mu, tor[i] / c.mu_t)
-        out[i] = fn - req
-    return out
+            req[:, i] = np.hypot(ft[:, i] / mu[:, i], torsions[:, i] / mu_t[:, i])
+    return fn - req
 
 
 def residuals(problem: GraspProblem, x: ArrayLike) -> Residuals:
