@@ -99,6 +99,19 @@ def kernel_ready(lanes: int) -> bool:
     """
     if lanes in _READY:
         return True
+    known = _IN_CACHE.get(lanes)
+    if known is None:
+        known = _IN_CACHE[lanes] = _cached_entry(lanes)
+    return known
+
+
+#: lane count -> whether numba's cache held a usable entry when first asked in this process (the
+#: index is read once: auto routing asks on every solve; what this process compiles is in _READY)
+_IN_CACHE: dict[int, bool] = {}
+
+
+def _cached_entry(lanes: int) -> bool:
+    """Read numba's cache index for an entry of ``lanes`` lanes for this CPU target."""
     if not numba_available():
         return False
     from ..ipm import kernel as kern
