@@ -61,8 +61,9 @@ CHUNK = 256
 
 
 @nb.njit(**_opts)
-def _f2(x0, x1, z0, z1, it, ip, be, c0, c1, a00, a01, a10, a11):  # pragma: no cover - compiled
-    """Right-hand side of Eqs 1-2 for one two-neuron network (scalars)."""
+def _f2(x0, x1, z0, z1, c0, c1, p):  # pragma: no cover - compiled
+    """Right-hand side of Eqs 1-2 for one network; ``p`` as :func:`cpg.scalar.two_neuron_step`."""
+    it, ip, be, a00, a01, a10, a11 = p
     y0 = max(x0, 0.0)
     y1 = max(x1, 0.0)
     return (
@@ -74,10 +75,17 @@ def _f2(x0, x1, z0, z1, it, ip, be, c0, c1, a00, a01, a10, a11):  # pragma: no c
 
 
 @nb.njit(**_opts)
-def two_neuron(
-    u, v, S, s_stride, inv_tau, inv_taup, beta, u0, W, dt, nsteps, rec_every, out_u, out_v, rk4
-):  # pragma: no cover - compiled
-    """RK4 (``rk4=True``) or explicit Euler for two-neuron networks, fused per network."""
+def two_neuron(state, feed, par, sched, rec):  # pragma: no cover - compiled
+    """RK4 (``sched.rk4``) or explicit Euler for two-neuron networks, fused per network.
+
+    ``state`` = (u, v) updated in place; ``feed`` = (S, s_stride); ``par`` = (inv_tau, inv_taup,
+    beta, u0, W); ``sched`` = (dt, nsteps, rec_every, rk4); ``rec`` = (out_u, out_v).
+    """
+    u, v = state
+    S, s_stride = feed
+    inv_tau, inv_taup, beta, u0, W = par
+    dt, nsteps, rec_every, rk4 = sched
+    out_u, out_v = rec
     B = u.shape[1]
     C = min(CHUNK, B)
     X0 = np.empty(C)
@@ -107,66 +115,20 @@ def two_neuron(
             s0 = S[k * s_stride, 0, lo : lo + m]
             s1 = S[k * s_stride, 1, lo : lo + m]
             for i in range(m):
-                it = P[0, i]
-                ip = P[1, i]
-                be = P[2, i]
+                # the same maths as cpg.scalar.two_neuron_step, written out here: calling that
+                # function (even inlined by numba) stops LLVM vectorising this loop (2-6x slower)
+                p = (P[0, i], P[1, i], P[2, i], P[4, i], P[5, i], P[6, i], P[7, i])
                 c0 = P[3, i] + s0[i]
                 c1 = P[3, i] + s1[i]
-                a00 = P[4, i]
-                a01 = P[5, i]
-                a10 = P[6, i]
-                a11 = P[7, i]
                 x0 = X0[i]
                 x1 = X1[i]
                 z0 = Z0[i]
                 z1 = Z1[i]
-                k0, k1, k2, k3 = _f2(x0, x1, z0, z1, it, ip, be, c0, c1, a00, a01, a10, a11)
+                k0, k1, k2, k3 = _f2(x0, x1, z0, z1, c0, c1, p)
                 if rk4:
-                    l0, l1, l2, l3 = _f2(
-                        x0 + h2 * k0,
-                        x1 + h2 * k1,
-                        z0 + h2 * k2,
-                        z1 + h2 * k3,
-                        it,
-                        ip,
-                        be,
-                        c0,
-                        c1,
-                        a00,
-                        a01,
-                        a10,
-                        a11,
-                    )
-                    m0, m1, m2, m3 = _f2(
-                        x0 + h2 * l0,
-                        x1 + h2 * l1,
-                        z0 + h2 * l2,
-                        z1 + h2 * l3,
-                        it,
-                        ip,
-                        be,
-                        c0,
-                        c1,
-                        a00,
-                        a01,
-                        a10,
-                        a11,
-                    )
-                    n0, n1, n2, n3 = _f2(
-                        x0 + dt * m0,
-                        x1 + dt * m1,
-                        z0 + dt * m2,
-                        z1 + dt * m3,
-                        it,
-                        ip,
-                        be,
-                        c0,
-                        c1,
-                        a00,
-                        a01,
-                        a10,
-                        a11,
-                    )
+                    l0, l1, l2, l3 = _f2(x0 + h2 * k0, x1 + h2 * k1, z0 + h2 * k2, z1 + h2 * k3, c0, c1, p)
+                    m0, m1, m2, m3 = _f2(x0 + h2 * l0, x1 + h2 * l1, z0 + h2 * l2, z1 + h2 * l3, c0, c1, p)
+                    n0, n1, n2, n3 = _f2(x0 + dt * m0, x1 + dt * m1, z0 + dt * m2, z1 + dt * m3, c0, c1, p)
                     X0[i] = x0 + h6 * (k0 + 2.0 * (l0 + m0) + n0)
                     X1[i] = x1 + h6 * (k1 + 2.0 * (l1 + m1) + n1)
                     Z0[i] = z0 + h6 * (k2 + 2.0 * (l2 + m2) + n2)
@@ -191,7 +153,8 @@ def two_neuron(
 
 
 @nb.njit(**_opts)
-def _deriv(pu, pv, Sk, inv_tau, inv_taup, beta, u0, W, y, du, dv):  # pragma: no cover
+def _deriv(pu, pv, Sk, par, y, du, dv):  # pragma: no cover
+    inv_tau, inv_taup, beta, u0, W = par
     n, B = pu.shape
     for j in range(n):
         for b in range(B):
@@ -208,10 +171,12 @@ def _deriv(pu, pv, Sk, inv_tau, inv_taup, beta, u0, W, y, du, dv):  # pragma: no
 
 
 @nb.njit(**_opts)
-def general(
-    u, v, S, s_stride, inv_tau, inv_taup, beta, u0, W, dt, nsteps, rec_every, out_u, out_v, rk4
-):  # pragma: no cover - compiled
-    """RK4 (``rk4=True``) or explicit Euler for any ``n``, batch-inner loops."""
+def general(state, feed, par, sched, rec):  # pragma: no cover - compiled
+    """RK4 or explicit Euler for any ``n``, batch-inner loops (arguments as :func:`two_neuron`)."""
+    u, v = state
+    S, s_stride = feed
+    dt, nsteps, rec_every, rk4 = sched
+    out_u, out_v = rec
     n, B = u.shape
     y = np.empty((n, B))
     ku = np.empty((4, n, B))
@@ -220,7 +185,7 @@ def general(
     pv = np.empty((n, B))
     for k in range(nsteps):
         Sk = S[k * s_stride]
-        _deriv(u, v, Sk, inv_tau, inv_taup, beta, u0, W, y, ku[0], kv[0])
+        _deriv(u, v, Sk, par, y, ku[0], kv[0])
         if rk4:
             for s in range(1, 4):
                 h = dt if s == 3 else 0.5 * dt
@@ -228,7 +193,7 @@ def general(
                     for b in range(B):
                         pu[i, b] = u[i, b] + h * ku[s - 1, i, b]
                         pv[i, b] = v[i, b] + h * kv[s - 1, i, b]
-                _deriv(pu, pv, Sk, inv_tau, inv_taup, beta, u0, W, y, ku[s], kv[s])
+                _deriv(pu, pv, Sk, par, y, ku[s], kv[s])
             h6 = dt / 6.0
             for i in range(n):
                 for b in range(B):
@@ -245,39 +210,7 @@ def general(
             out_v[r] = v
 
 
-def run(
-    method: str,
-    u,
-    v,
-    S,
-    s_stride,
-    inv_tau,
-    inv_taup,
-    beta,
-    u0,
-    W,
-    dt,
-    nsteps,  # noqa: D417
-    rec_every,
-    out_u,
-    out_v,
-) -> None:
-    """Dispatch to the fused two-neuron kernel or the general one."""
-    kern = two_neuron if u.shape[0] == 2 else general
-    kern(
-        u,
-        v,
-        S,
-        s_stride,
-        inv_tau,
-        inv_taup,
-        beta,
-        u0,
-        W,
-        dt,
-        nsteps,
-        rec_every,
-        out_u,
-        out_v,
-        method == "rk4",
-    )
+def run(method: str, state: tuple, feed: tuple, par: tuple, sched: tuple, rec: tuple) -> None:  # type: ignore[type-arg]
+    """Dispatch to the fused two-neuron kernel or the general one (``sched`` = (dt, nsteps, rec_every))."""
+    kern = two_neuron if state[0].shape[0] == 2 else general
+    kern(state, feed, par, (float(sched[0]), int(sched[1]), int(sched[2]), method == "rk4"), rec)

@@ -227,17 +227,16 @@ def _deriv_np(
 def _run_numpy(
     method: str,
     pack: _Pack,
-    u: NDArray[np.float64],
-    v: NDArray[np.float64],
-    S: NDArray[np.float64],
-    s_stride: int,
-    dt: float,
-    nsteps: int,
-    rec_every: int,
-    out_u: NDArray[np.float64],
-    out_v: NDArray[np.float64],
+    state: tuple[NDArray[np.float64], NDArray[np.float64]],
+    feed: tuple[NDArray[np.float64], int],
+    sched: tuple[float, int, int],
+    rec: tuple[NDArray[np.float64], NDArray[np.float64]],
     scratch: dict[str, NDArray[np.float64]] | None = None,
 ) -> None:
+    u, v = state
+    S, s_stride = feed
+    dt, nsteps, rec_every = sched
+    out_u, out_v = rec
     shape = u.shape
     if scratch is None:
         scratch = {k: np.empty(shape) for k in ("y", "pu", "pv", "ku", "kv", "au", "av")}
@@ -271,39 +270,21 @@ def _run(
     backend: str,
     method: str,
     pack: _Pack,
-    u: NDArray[np.float64],
-    v: NDArray[np.float64],
-    S: NDArray[np.float64],
-    s_stride: int,
-    dt: float,
-    nsteps: int,
-    rec_every: int,
-    out_u: NDArray[np.float64],
-    out_v: NDArray[np.float64],
+    state: tuple[NDArray[np.float64], NDArray[np.float64]],
+    feed: tuple[NDArray[np.float64], int],
+    sched: tuple[float, int, int],
+    rec: tuple[NDArray[np.float64], NDArray[np.float64]],
     scratch: dict[str, NDArray[np.float64]] | None = None,
 ) -> None:
+    """Integrate ``state`` = (u, v) in place: ``feed`` = (S, s_stride), ``sched`` = (dt, nsteps,
+    rec_every), ``rec`` = (out_u, out_v) (see :mod:`cpg._kernels` for the layout).
+    """  # noqa: D205
     if backend == "numba":
         from . import _kernels
 
-        _kernels.run(
-            method,
-            u,
-            v,
-            S,
-            s_stride,
-            pack.inv_tau,
-            pack.inv_taup,
-            pack.beta,
-            pack.u0,
-            pack.W,
-            dt,
-            nsteps,
-            rec_every,
-            out_u,
-            out_v,
-        )
+        _kernels.run(method, state, feed, (pack.inv_tau, pack.inv_taup, pack.beta, pack.u0, pack.W), sched, rec)
     else:
-        _run_numpy(method, pack, u, v, S, s_stride, dt, nsteps, rec_every, out_u, out_v, scratch)
+        _run_numpy(method, pack, state, feed, sched, rec, scratch)
 
 
 # --------------------------------------------------------------------------- streaming API
@@ -368,15 +349,10 @@ def step(
         be,
         method,
         state._pack,
-        state._u,
-        state._v,
-        buf,
-        0,
-        h,
-        int(substeps),
-        0,
-        state._dummy,
-        state._dummy,
+        (state._u, state._v),
+        (buf, 0),
+        (h, int(substeps), 0),
+        (state._dummy, state._dummy),
         state._scratch,
     )
     state.t += h * int(substeps)
@@ -517,7 +493,7 @@ def simulate(
         out_u = np.empty((0, pack.n, pack.B))
         out_v = out_u
         u_first, v_first = state._u.copy(), state._v.copy()  # the run overwrites the state
-    _run(be, method, pack, state._u, state._v, Sarr, stride, h, nsteps, rec, out_u, out_v)
+    _run(be, method, pack, (state._u, state._v), (Sarr, stride), (h, nsteps, rec), (out_u, out_v))
     state.t = t0 + h * nsteps
     if rec == 0:
         out_u = np.stack([u_first, state._u])

@@ -5,7 +5,8 @@ or the pymunk plant and returns an :class:`Episode` whose :meth:`Episode.metrics
 paper's figures (cycle, contact and non-contact periods, rotation per cycle).
 """
 
-from .controller import Controller, Phase
+from .controller import Controller
+from .state import Phase
 from .episode import Episode, EpisodeMetrics, run_episode
 from .errors import MissingExtraError, OutputPathError, ScenarioError, ScenarioFileError, SimError
 from .outputs import check_output_dir, check_output_file

@@ -16,9 +16,12 @@ from numpy.typing import NDArray
 
 import cpg
 
-from .controller import Controller, Phase
+from ._jit import fast_entry, have_numba
+from .controller import Controller
 from .plants import make_plant
+from .plants.kinematic import new_kinematic_state
 from .scenario import Scenario
+from .state import Phase, new_recorder
 
 __all__ = ["Episode", "EpisodeMetrics", "run_episode"]
 
@@ -78,7 +81,10 @@ class Episode:
     angle : ndarray, shape (K,)
         Object angle [rad].
     q : ndarray, shape (K, F, 3)
-        Joint angles [rad].
+        Commanded joint angles [rad].
+    q_measured : ndarray, shape (K, F, 3)
+        Joint angles the IK gives for the plant's actual fingertips [rad] (what the feedback
+        reads with ``joint_angles = "measured"``).
     phase : ndarray of int, shape (K, 2)
         :class:`~sim2d.controller.Phase` of each group.
     contact : ndarray of bool, shape (K, F)
@@ -91,8 +97,9 @@ class Episode:
         Grasp force optimisation feasible.
     wall_time : dict
         Seconds spent in ``controller``, ``plant`` and ``cpg`` (:meth:`loop_time` is their
-        sum); further keys break a part down: ``compiled loop`` (the kinematic kernel, counted
-        as controller), ``gfo`` and ``physics`` (pymunk plant, parts of ``plant``).
+        sum; ``cpg`` includes the measured angles and the recording); further keys break a part
+        down: ``compiled loop`` or ``python loop`` (the kinematic episode in one call, counted as
+        controller), ``gfo`` and ``physics`` (pymunk plant, parts of ``plant``).
     counts : dict
         Event counts, e.g. ``gfo_solves`` (grasp force optimisations actually solved).
     """
@@ -106,6 +113,7 @@ class Episode:
     omega: NDArray[np.float64]
     angle: NDArray[np.float64]
     q: NDArray[np.float64]
+    q_measured: NDArray[np.float64]
     phase: NDArray[np.int64]
     contact: NDArray[np.bool_]
     tips: NDArray[np.float64]
@@ -170,152 +178,6 @@ class Episode:
         return pd.DataFrame(cols)
 
 
-def _recorders(K: int, F: int) -> dict[str, NDArray[Any]]:
-    """Empty per-tick series of an :class:`Episode` (``K`` ticks, ``F`` fingers)."""
-    return {
-        "u": np.empty((K, 2)),
-        "y": np.empty((K, 2)),
-        "S": np.empty((K, 2)),
-        "omega_cmd": np.empty(K),
-        "omega": np.empty(K),
-        "angle": np.empty(K),
-        "q": np.empty((K, F, 3)),
-        "phase": np.empty((K, 2), np.int64),
-        "contact": np.empty((K, F), bool),
-        "tips": np.empty((K, F, 3)),
-        "normal_force": np.full((K, F), np.nan),
-        "tangential_force": np.full((K, F), np.nan),
-        "slip": np.empty((K, F)),
-        "gfo_ok": np.ones(K, bool),
-    }
-
-
-def _have_numba() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("numba") is not None
-
-
-def _compiled_args(sc: Scenario, ctl: Controller) -> dict[str, Any]:
-    """Constants and a fresh state for the kernels of :mod:`sim2d._fastloop`."""
-    from . import _fastloop
-
-    g = sc.hand
-    p = sc.cpg
-    geo = np.array(
-        [
-            g.l1,
-            g.l2,
-            g.l3,
-            g.grasp_height,
-            sc.radius,
-            sc.approach_distance,
-            sc.approach_speed,
-            sc.release_speed,
-            sc.back_speed,
-            sc.control_period,
-        ]
-    )
-    fst, fvec, gst, phase, hold, scal, uu, vv = _fastloop.new_state(ctl.state.u, ctl.state.v, ctl.q_init, ctl.tips)
-    return {
-        "cpg_par": np.array([1 / p.tau, 1 / p.tau_prime, p.beta, p.u0]),
-        "W": np.ascontiguousarray(ctl.net.weights),
-        "geo": geo,
-        "bases": np.ascontiguousarray(g.base_positions),
-        "frames": np.ascontiguousarray(g.base_frames),
-        "framesT": np.ascontiguousarray(np.transpose(g.base_frames, (0, 2, 1))),
-        "lo": np.array(g.lower),
-        "hi": np.array(g.upper),
-        "finger_neuron": ctl.finger_neuron.astype(np.int64),
-        "q_init": ctl.q_init.copy(),
-        "tips0": ctl.tips.copy(),
-        "fst": fst,
-        "fvec": fvec,
-        "gst": gst,
-        "phase": phase,
-        "hold": hold,
-        "scal": scal,
-        "uu": uu,
-        "vv": vv,
-    }
-
-
-def _run_fast(sc: Scenario, ctl: Controller) -> Episode:
-    """Run the kinematic-plant loop compiled with numba (:func:`sim2d._fastloop.run`)."""
-    from . import _fastloop
-
-    dt = sc.control_period
-    n_warm = int(round(sc.warmup / dt))
-    K = int(round(sc.duration / dt))
-    rec = _recorders(K, ctl.F)
-    a = _compiled_args(sc, ctl)
-    t0 = time.perf_counter()
-    _fastloop.run(
-        ctl.state.u.copy(), ctl.state.v.copy(), a["cpg_par"], a["W"], sc.physics_dt, sc.substeps, sc.k_s, sc.k_w,
-        a["geo"], a["bases"], a["frames"], a["framesT"], a["lo"], a["hi"], a["finger_neuron"], a["q_init"],
-        a["tips0"], n_warm, K, a["fst"], a["fvec"], a["gst"], a["phase"], a["hold"], a["scal"], a["uu"], a["vv"],
-        rec["u"], rec["y"], rec["S"], rec["omega_cmd"], rec["omega"], rec["angle"], rec["q"], rec["phase"],
-        rec["contact"], rec["tips"], rec["slip"],
-    )  # fmt: skip
-    el = time.perf_counter() - t0
-    t_rec = dt * np.arange(K, dtype=float) + dt
-    return Episode(
-        sc,
-        t_rec,
-        wall_time={"controller": el, "plant": 0.0, "cpg": 0.0, "compiled loop": el},
-        counts={},
-        **rec,
-    )
-
-
-def _run_compiled_controller(sc: Scenario, ctl: Controller) -> Episode:
-    """Run the closed loop with a physics plant: compiled controller and CPG ticks around its step."""
-    from . import _fastloop
-
-    plant = make_plant(sc)
-    dt = sc.control_period
-    n_warm = int(round(sc.warmup / dt))
-    K = int(round(sc.duration / dt))
-    rec = _recorders(K, ctl.F)
-    a = _compiled_args(sc, ctl)
-    names = ("fst", "fvec", "gst", "phase", "hold", "scal", "uu", "vv")
-    fst, fvec, gst, phase, hold, scal, uu, vv = (a[k] for k in names)
-    tips = fst[1]
-    Sbuf = np.zeros((1, 2, 1))
-    Wb = np.ascontiguousarray(a["W"][:, :, None])
-    control_tick, cpg_tick = _fastloop.control_tick, _fastloop.cpg_tick
-    geometry = ("geo", "bases", "frames", "framesT", "lo", "hi", "finger_neuron", "q_init")
-    consts = (sc.k_s, sc.k_w, *(a[k] for k in geometry))
-    cpg_consts = (a["cpg_par"], Wb, sc.physics_dt, sc.substeps, dt)
-    recs = (rec["u"], rec["y"], rec["S"], rec["omega_cmd"], rec["q"], rec["phase"], rec["tips"])
-    r_omega, r_angle, r_contact = rec["omega"], rec["angle"], rec["contact"]
-    r_fn, r_ft, r_slip, r_ok = rec["normal_force"], rec["tangential_force"], rec["slip"], rec["gfo_ok"]
-    t_ctl = t_plant = t_cpg = 0.0
-    clock = time.perf_counter
-    for n in range(n_warm + K):
-        c0 = clock()
-        control_tick(n * dt, fst, fvec, gst, phase, hold, scal, uu, *consts)
-        c1 = clock()
-        out = plant.step(tips, hold, float(scal[1]))
-        c2 = clock()
-        k = n - n_warm
-        cpg_tick(k, fst, gst, phase, scal, uu, vv, Sbuf, *cpg_consts, *recs)
-        c3 = clock()
-        t_ctl += c1 - c0
-        t_plant += c2 - c1
-        t_cpg += c3 - c2
-        if k >= 0:
-            r_omega[k] = out.omega
-            r_angle[k] = out.angle
-            r_contact[k] = out.contact
-            r_fn[k] = out.normal_force
-            r_ft[k] = out.tangential_force
-            r_slip[k] = out.slip
-            r_ok[k] = out.gfo_ok
-    t_rec = dt * np.arange(K, dtype=float) + dt
-    return Episode(sc, t_rec, wall_time=_wall_time(plant, t_ctl, t_plant, t_cpg), counts=_counts(plant), **rec)
-
-
 def _wall_time(plant: Any, t_ctl: float, t_plant: float, t_cpg: float) -> dict[str, float]:
     """Seconds per part; a plant with ``timing`` (pymunk) also splits off GFO and physics."""
     out = {"controller": t_ctl, "plant": t_plant, "cpg": t_cpg}
@@ -328,6 +190,61 @@ def _counts(plant: Any) -> dict[str, int]:
     return {"gfo_solves": int(plant.gfo_solves)} if hasattr(plant, "gfo_solves") else {}
 
 
+def _run_kinematic(ctl: Controller, n_warm: int, K: int) -> Episode:
+    """The kinematic episode in one call of :func:`sim2d.tick.run_kinematic` (compiled or Python)."""
+    rec = new_recorder(K, ctl.n_fingers)
+    plant = new_kinematic_state(ctl.state.tips)
+    t0 = time.perf_counter()
+    ctl.tick.run_kinematic(n_warm, ctl.state, ctl.hand, ctl.settings, ctl.oscillator, rec, plant)
+    el = time.perf_counter() - t0
+    key = "compiled loop" if ctl.compiled else "python loop"
+    wall = {"controller": el, "plant": 0.0, "cpg": 0.0, key: el}
+    return _episode(ctl.scenario, rec, wall, {})
+
+
+def _run_with_plant(ctl: Controller, n_warm: int, K: int) -> Episode:
+    """The closed loop around a physics plant: the tick's two halves around ``plant.step``."""
+    sc = ctl.scenario
+    plant = make_plant(sc)
+    rec = new_recorder(K, ctl.n_fingers)
+    st, hand, c, osc = ctl.state, ctl.hand, ctl.settings, ctl.oscillator
+    tips, hold, w_cmd = st.tips, st.hold, st.w_cmd
+    control = fast_entry(ctl.tick.control_tick, 0.0, st, hand, c)
+    sample = (0.0, 0.0, hold, st.S, st.S, st.S, True, tips)
+    after = fast_entry(ctl.tick.after_plant, 0, st, hand, c, osc, rec, sample)
+    dt = c.period
+    t_ctl = t_plant = t_cpg = 0.0
+    clock = time.perf_counter
+    for n in range(n_warm + K):
+        c0 = clock()
+        control(n * dt, st, hand, c)
+        c1 = clock()
+        o = plant.step(tips, hold, float(w_cmd[0]))
+        c2 = clock()
+        out = (
+            float(o.angle),
+            float(o.omega),
+            o.contact,
+            o.normal_force,
+            o.tangential_force,
+            o.slip,
+            bool(o.gfo_ok),
+            o.tip_positions,
+        )
+        after(n - n_warm, st, hand, c, osc, rec, out)
+        c3 = clock()
+        t_ctl += c1 - c0
+        t_plant += c2 - c1
+        t_cpg += c3 - c2
+    return _episode(sc, rec, _wall_time(plant, t_ctl, t_plant, t_cpg), _counts(plant))
+
+
+def _episode(sc: Scenario, rec: Any, wall: dict[str, float], counts: dict[str, int]) -> Episode:
+    K = rec.omega.shape[0]
+    t_rec = sc.control_period * np.arange(K, dtype=float) + sc.control_period
+    return Episode(sc, t_rec, wall_time=wall, counts=counts, **rec._asdict())
+
+
 def run_episode(scenario: Scenario, fast: bool | None = None) -> Episode:
     """Simulate one episode (see module docstring).
 
@@ -336,76 +253,19 @@ def run_episode(scenario: Scenario, fast: bool | None = None) -> Episode:
     scenario : Scenario
         What to simulate.
     fast : bool, optional
-        Use the compiled controller of :mod:`sim2d._fastloop` (per-group feedback, numba
-        installed): the whole closed loop in one kernel for the kinematic plant, per-tick
-        kernels around ``plant.step`` for the pymunk plant. Default: whenever it applies.
-        ``False`` runs the Python controller, the reference.
+        Run the control tick compiled with numba (extra ``fast``): the whole closed loop in
+        one call for the kinematic plant, the tick's two halves around ``plant.step`` for the
+        pymunk plant. ``False`` runs the very same functions as plain Python. Default:
+        compiled whenever numba is installed.
     """
     sc = scenario
-    ctl = Controller(sc)
-    applicable = sc.feedback == "group" and _have_numba()
-    if fast and not applicable:
+    if fast and not have_numba():
         from .errors import ScenarioError
 
-        raise ScenarioError("fast", fast, "True only for feedback='group' with numba installed")
-    if applicable and fast is not False:
-        return _run_fast(sc, ctl) if sc.plant == "kinematic" else _run_compiled_controller(sc, ctl)
-    plant = make_plant(sc)
-    dt = sc.control_period
-    n_warm = int(round(sc.warmup / dt))
-    n_rec = int(round(sc.duration / dt))
-    K = n_rec
-    F = ctl.F
-    rec = _recorders(K, F)
-    t_ctl = t_plant = t_cpg = 0.0
-    clock = time.perf_counter
-    angle_cmd = 0.0  # the controller's object angle: Eq 12 integrated (Eq 11 follows it)
-    prev_tips = ctl.tips.copy()
-    for n in range(n_warm + n_rec):
-        t = n * dt
-        c0 = clock()
-        ctl.triggers(t)
-        ctl.plan(t, angle_cmd)
-        S = ctl.feedback()
-        w_cmd = ctl.omega_command()
-        holding = ctl.holding()
-        c1 = clock()
-        out = plant.step(ctl.tips, holding, w_cmd)
-        c2 = clock()
-        ctl.advance_cpg()
-        c3 = clock()
-        t_ctl += c1 - c0
-        t_plant += c2 - c1
-        t_cpg += c3 - c2
-        # slip of a holding finger: tip speed against the surface speed at its contact point
-        if out.contact.any():
-            v_tip = (ctl.tips - prev_tips) / dt
-            r = ctl.tips.copy()
-            r[:, 2] = 0.0
-            v_surf = out.omega * np.stack([-r[:, 1], r[:, 0], np.zeros(F)], axis=1)
-            slip = np.where(out.contact, np.linalg.norm(v_tip - v_surf, axis=1), 0.0)
-        else:
-            slip = np.zeros(F)
-        if sc.plant == "kinematic":
-            out.slip[:] = slip
-        prev_tips[:] = ctl.tips
-        if holding.any():
-            angle_cmd += w_cmd * dt
-        k = n - n_warm
-        if k >= 0:
-            rec["u"][k] = ctl.state.u
-            rec["y"][k] = ctl.y
-            rec["S"][k] = S
-            rec["omega_cmd"][k] = w_cmd
-            rec["omega"][k] = out.omega
-            rec["angle"][k] = out.angle
-            rec["q"][k] = ctl.q
-            rec["phase"][k] = ctl.phase
-            rec["contact"][k] = out.contact
-            rec["tips"][k] = ctl.tips
-            rec["normal_force"][k] = out.normal_force
-            rec["tangential_force"][k] = out.tangential_force
-            rec["slip"][k] = out.slip
-            rec["gfo_ok"][k] = out.gfo_ok
-    t_rec = dt * np.arange(K, dtype=float) + dt
-    return Episode(sc, t_rec, wall_time=_wall_time(plant, t_ctl, t_plant, t_cpg), counts=_counts(plant), **rec)
+        raise ScenarioError("fast", fast, "True only with numba installed (pip extra 'fast')")
+    ctl = Controller(sc, fast=fast)
+    n_warm = int(round(sc.warmup / sc.control_period))
+    K = int(round(sc.duration / sc.control_period))
+    if sc.plant == "kinematic":
+        return _run_kinematic(ctl, n_warm, K)
+    return _run_with_plant(ctl, n_warm, K)

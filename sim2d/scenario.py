@@ -34,6 +34,7 @@ MAX_RECORDED_TICKS = 1e7
 #: most warm-up ticks (not recorded; bounded so that a typo does not run for days)
 MAX_WARMUP_TICKS = 1e9
 _PLANTS = ("kinematic", "pymunk")
+_JOINT_ANGLES = ("commanded", "measured")
 
 
 def _num(name: str, v: Any, low: float | None = None, high: float | None = None, strict: bool = False) -> float:
@@ -127,6 +128,10 @@ class Scenario:
         Which plant.
     seed : int
         Seed (initial CPG state perturbation; determinism).
+    joint_angles : {"commanded", "measured"}
+        Joint angles the feedback (Eqs 4-7) reads: the controller's commanded ones, or those
+        the IK gives for the plant's actual fingertip positions (as encoders on a real hand
+        would report; equal to the commanded ones for the kinematic plant).
     """
 
     diameter: float = 0.050
@@ -151,6 +156,7 @@ class Scenario:
     warmup: float = 0.0
     plant: str = "kinematic"
     seed: int = 0
+    joint_angles: str = "commanded"
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -178,6 +184,8 @@ class Scenario:
             raise ScenarioError("feedback", self.feedback, f"one of {_FEEDBACK}")
         if self.plant not in _PLANTS:
             raise ScenarioError("plant", self.plant, f"one of {_PLANTS}")
+        if self.joint_angles not in _JOINT_ANGLES:
+            raise ScenarioError("joint_angles", self.joint_angles, f"one of {_JOINT_ANGLES}")
         if not isinstance(self.hand, HandGeometry):
             raise ScenarioError("hand", self.hand, "a HandGeometry")
         if not isinstance(self.cpg, MatsuokaParams):

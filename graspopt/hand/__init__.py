@@ -1,10 +1,12 @@
 """Hand kinematics (Eq 11): the paper's 4-finger, 3-joint hand, closed form and Pinocchio.
 
-:mod:`.geometry` holds the dimensions, :mod:`.kinematics` the fast closed-form FK / IK /
+:mod:`.geometry` holds the dimensions, :mod:`.finger` the scalar closed-form IK/FK of one
+finger (the one implementation the control tick compiles), :mod:`.kinematics` the fast closed-form FK / IK /
 Jacobians used every control tick, :mod:`.model` the Pinocchio model (URDF in and out, DLS IK)
 and :mod:`.reach` the per-diameter reachability report.
 """
 
+from .finger import finger_fk, finger_ik, finger_plane_on_cylinder
 from .geometry import DEFAULT_GEOMETRY, PAPER_JOINT_LOWER, PAPER_JOINT_UPPER, HandGeometry
 from .kinematics import (
     FastFK,
@@ -34,6 +36,9 @@ __all__ = [
     "ReachReport",
     "can_grasp",
     "contact_targets",
+    "finger_fk",
+    "finger_ik",
+    "finger_plane_on_cylinder",
     "fingertip_jacobians",
     "fingertip_positions",
     "geometry_to_urdf",

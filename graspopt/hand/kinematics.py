@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ShapeError
+from .finger import finger_fk, finger_ik
 from .geometry import HandGeometry
 
 __all__ = [
@@ -160,15 +161,8 @@ def joint_torques(geom: HandGeometry, q: ArrayLike, forces: ArrayLike) -> NDArra
     return np.einsum("...fij,...fi->...fj", J, np.asarray(forces, dtype=float))
 
 
-def _plain(geom: HandGeometry, transpose: bool) -> tuple[list[tuple[float, ...]], list[tuple[tuple[float, ...], ...]]]:
-    """Return base positions and frames (or their transposes) as float tuples for scalar loops."""
-    bases = [tuple(float(v) for v in b) for b in geom.base_positions]
-    frames = [tuple(tuple(float(v) for v in row) for row in (R.T if transpose else R)) for R in geom.base_frames]
-    return bases, frames
-
-
 class FastFK:
-    """Forward kinematics of one hand with plain floats (the control-loop twin of :func:`fingertip_positions`).
+    """Forward kinematics of one hand on plain floats (a loop over :func:`~graspopt.hand.finger.finger_fk`).
 
     Parameters
     ----------
@@ -178,28 +172,21 @@ class FastFK:
 
     def __init__(self, geom: HandGeometry) -> None:
         self.geom = geom
-        self._bases, self._frames = _plain(geom, transpose=False)
+        self._bases = np.ascontiguousarray(geom.base_positions)
+        self._frames = np.ascontiguousarray(geom.base_frames)
+        self._lengths = (geom.l1, geom.l2, geom.l3)
         self.p = np.zeros((geom.n_fingers, 3))
 
     def __call__(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Fingertip positions [m] for ``q`` (F, 3); returns an array reused between calls."""
-        import math
-
-        g = self.geom
+        """Fingertip positions [m] for ``q`` (F, 3) [rad]; returns an array reused between calls."""
         p = self.p
-        for i, ((bx, by, bz), (r0, r1, r2)) in enumerate(zip(self._bases, self._frames)):
-            a1, a2, a3 = q[i, 0], q[i, 1], q[i, 2]
-            rho = g.l1 + g.l2 * math.cos(a2) + g.l3 * math.cos(a2 + a3)
-            h = g.l2 * math.sin(a2) + g.l3 * math.sin(a2 + a3)
-            x, y = rho * math.cos(a1), rho * math.sin(a1)
-            p[i, 0] = bx + r0[0] * x + r0[1] * y + r0[2] * h
-            p[i, 1] = by + r1[0] * x + r1[1] * y + r1[2] * h
-            p[i, 2] = bz + r2[0] * x + r2[1] * y + r2[2] * h
+        for i in range(self.geom.n_fingers):
+            p[i] = finger_fk(self._bases[i], self._frames[i], self._lengths, q[i, 0], q[i, 1], q[i, 2])
         return p
 
 
 class FastIK:
-    """Closed-form IK of one hand for the control loop: plain floats, no per-call arrays.
+    """Closed-form IK of one hand on plain floats (a loop over :func:`~graspopt.hand.finger.finger_ik`).
 
     Same maths as :func:`ik_closed_form` (which handles batches); about 10x cheaper for a
     single (F, 3) target set because numpy's per-call overhead dominates at that size.
@@ -212,37 +199,24 @@ class FastIK:
 
     def __init__(self, geom: HandGeometry) -> None:
         self.geom = geom
-        self._bases, self._frames = _plain(geom, transpose=True)
+        self._bases = np.ascontiguousarray(geom.base_positions)
+        self._frames = np.ascontiguousarray(geom.base_frames)
+        self._lengths = (geom.l1, geom.l2, geom.l3)
         self._lo = tuple(geom.lower)
         self._hi = tuple(geom.upper)
         self.q = np.zeros((geom.n_fingers, 3))
         self.ok = np.zeros(geom.n_fingers, dtype=bool)
 
     def __call__(self, targets: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """Solve for ``targets`` (F, 3) [m]; returns views ``(q (F, 3), ok (F,))`` reused per call.
+        """Solve for ``targets`` (F, 3) [m]; returns views ``(q (F, 3) [rad], ok (F,))`` reused per call.
 
         ``ok`` is False for a target outside the workspace or a posture outside the limits.
         """
-        import math
-
-        g = self.geom
-        l1, l2, l3 = g.l1, g.l2, g.l3
         lo, hi = self._lo, self._hi
         q, ok = self.q, self.ok
-        for i, ((bx, by, bz), (r0, r1, r2)) in enumerate(zip(self._bases, self._frames)):
-            dx = targets[i, 0] - bx
-            dy = targets[i, 1] - by
-            dz = targets[i, 2] - bz
-            px = r0[0] * dx + r0[1] * dy + r0[2] * dz
-            py = r1[0] * dx + r1[1] * dy + r1[2] * dz
-            pz = r2[0] * dx + r2[1] * dy + r2[2] * dz
-            sg = 1.0 if px >= 0.0 else -1.0
-            a1 = math.atan2(sg * py, sg * px)
-            rho = sg * math.hypot(px, py) - l1
-            c3 = (rho * rho + pz * pz - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)
-            good = -1.0 <= c3 <= 1.0
-            a3 = math.acos(min(1.0, max(-1.0, c3)))
-            a2 = math.atan2(pz, rho) - math.atan2(l3 * math.sin(a3), l2 + l3 * math.cos(a3))
+        for i in range(self.geom.n_fingers):
+            t = targets[i]
+            a1, a2, a3, good = finger_ik(self._bases[i], self._frames[i], self._lengths, t[0], t[1], t[2])
             q[i, 0], q[i, 1], q[i, 2] = a1, a2, a3
             ok[i] = good and lo[0] <= a1 <= hi[0] and lo[1] <= a2 <= hi[1] and lo[2] <= a3 <= hi[2]
         return q, ok

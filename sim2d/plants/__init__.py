@@ -7,7 +7,7 @@ velocity, and returns what happened (:class:`PlantOutput`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -36,6 +36,9 @@ class PlantOutput:
         Tangential speed of the fingertip relative to the object surface [m/s].
     gfo_ok : bool
         False when the grasp force optimisation was infeasible this tick.
+    tip_positions : ndarray, shape (F, 3)
+        Where the fingertips' contact points actually are [m] (what encoders on a real hand
+        would give through the IK; the kinematic plant's follow the commanded tips exactly).
     """
 
     angle: float
@@ -45,6 +48,7 @@ class PlantOutput:
     tangential_force: NDArray[np.float64]
     slip: NDArray[np.float64]
     gfo_ok: bool = True
+    tip_positions: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
 
 
 class Plant(Protocol):

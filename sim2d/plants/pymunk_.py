@@ -104,7 +104,7 @@ class PymunkPlant:
         self._gfo_ok = True
         self._solvers: dict[Any, Any] = {}
         self._tick_started = False
-        self._out = PlantOutput(0.0, 0.0, np.zeros(F, bool), np.zeros(F), np.zeros(F), np.zeros(F))
+        self._out = PlantOutput(0.0, 0.0, np.zeros(F, bool), np.zeros(F), np.zeros(F), np.zeros(F), True, np.zeros((F, 3)))
         self._prev_target: list[tuple[float, float]] | None = None
         self._tip_pos: list[tuple[float, float]] = []
         #: wall time [s] spent in the GFO and in Chipmunk's steps; GFO solves made
@@ -317,12 +317,17 @@ class PymunkPlant:
         rs = sc.radius
         rtouch = rs + TIP_RADIUS + 2e-4
         fns, fts, touch, slips, pos = [], [], [], [], []
+        tip_at = self._out.tip_positions
+        tip_at[:, 2] = sc.hand.grasp_height
         for i, cbody in enumerate(self._cp_tips):
             p = lib.cpBodyGetPosition(cbody)
             px, py = p.x, p.y
             pos.append((px, py))
             rr = math.hypot(px, py)
             nx, ny = -px / rr, -py / rr
+            # the contact point of the tip disk: TIP_RADIUS from its centre towards the axis
+            tip_at[i, 0] = px + TIP_RADIUS * nx
+            tip_at[i, 1] = py + TIP_RADIUS * ny
             # force on the tip from the object over the last physics step; the tip pushes back
             fxo, fyo = -jx[i] / dt, -jy[i] / dt
             fn = fxo * nx + fyo * ny

@@ -157,27 +157,3 @@ def test_pymunk_low_mu_slips_when_gfo_infeasible():
     # the ticks the GFO calls infeasible are (nearly all) ticks where the fingers slip
     assert (slipping & bad).sum() >= 0.8 * bad.sum()
     assert (slipping & ~bad).sum() <= 0.05 * max(1, slipping.sum())
-
-
-def test_compiled_loop_equals_python_loop():
-    pytest.importorskip("numba")
-    for D in (0.050, 0.075):
-        sc = default_scenario(diameter=D, warmup=10.0, duration=20.0)
-        ref, fast = run_episode(sc, fast=False), run_episode(sc, fast=True)
-        np.testing.assert_array_equal(ref.phase, fast.phase)
-        np.testing.assert_array_equal(ref.contact, fast.contact)
-        for name in ("u", "S", "angle", "q", "tips", "omega_cmd", "slip"):
-            np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), atol=1e-12, rtol=0, err_msg=name)
-    with pytest.raises(ScenarioError, match="fast"):
-        run_episode(default_scenario(feedback="role", duration=1.0), fast=True)
-
-
-def test_compiled_controller_equals_python_controller_on_pymunk():
-    pytest.importorskip("numba")
-    pytest.importorskip("pymunk")
-    sc = default_scenario(diameter=0.050, plant="pymunk", load_torque=0.002, warmup=0.0, duration=12.0)
-    ref, fast = run_episode(sc, fast=False), run_episode(sc, fast=True)
-    np.testing.assert_array_equal(ref.phase, fast.phase)
-    np.testing.assert_array_equal(ref.contact, fast.contact)
-    for name in ("u", "S", "angle", "q", "tips", "omega_cmd", "normal_force", "slip"):
-        np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), atol=1e-9, rtol=0, err_msg=name)

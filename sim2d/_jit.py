@@ -1,0 +1,69 @@
+"""Compile-or-interpret: one source for the control tick, compiled when numba is there.
+
+:func:`kernel` marks a numba-compatible function. When :mod:`sim2d.tick` is imported normally
+and numba is installed (extra ``fast``), it returns ``numba.njit(cache=True)`` of the function;
+otherwise the function itself. :func:`python_copy` executes a module's source a second time with
+:func:`kernel` returning the functions unchanged: the very same source, run as Python (what
+``run_episode(..., fast=False)`` and machines without numba use).
+
+:func:`fast_entry` returns the compiled entry point of a kernel for fixed argument types,
+skipping numba's per-call type dispatch (4-6 us for a call with a NamedTuple of 20 arrays, about
+1 us through the entry point); the closed loop with the pymunk plant makes two such calls per
+control tick.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from collections.abc import Callable
+from types import ModuleType
+from typing import Any
+
+__all__ = ["fast_entry", "have_numba", "kernel", "python_copy"]
+
+_state = {"compile": True}
+
+
+def have_numba() -> bool:
+    """Whether numba can be imported (without importing it)."""
+    return importlib.util.find_spec("numba") is not None
+
+
+def kernel(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """Compile ``fn`` with numba (``cache=True``) unless compiling is off or numba is missing."""
+    if not _state["compile"] or not have_numba():
+        return fn
+    import numba
+
+    return numba.njit(cache=True)(fn)  # type: ignore[no-any-return]
+
+
+def python_copy(module: ModuleType) -> ModuleType:
+    """Execute ``module``'s source again as a new module whose :func:`kernel` calls are plain Python."""
+    name = module.__name__ + "__python"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, module.__file__)
+    assert spec is not None and spec.loader is not None
+    copy = importlib.util.module_from_spec(spec)
+    copy.__package__ = module.__package__
+    _state["compile"] = False
+    try:
+        spec.loader.exec_module(copy)
+    finally:
+        _state["compile"] = True
+    sys.modules[name] = copy
+    return copy
+
+
+def fast_entry(fn: Any, *args: Any) -> Callable[..., Any]:
+    """A callable for ``fn(*args)``-typed calls: the compiled entry point if ``fn`` is a numba kernel."""
+    if not hasattr(fn, "overloads"):
+        return fn  # type: ignore[no-any-return]
+    sig = tuple(fn.typeof_pyval(a) for a in args)
+    fn.compile(sig)
+    try:
+        return fn.overloads[sig].entry_point  # type: ignore[no-any-return]
+    except (KeyError, AttributeError):  # pragma: no cover - other numba versions
+        return fn  # type: ignore[no-any-return]
