@@ -210,7 +210,7 @@ def general(state, feed, par, sched, rec):  # pragma: no cover - compiled
             out_v[r] = v
 
 
-def run(method: str, state: tuple, feed: tuple, par: tuple, sched: tuple, rec: tuple) -> None:  # type: ignore[type-arg]
+def run(method: str, state: tuple, feed: tuple, par: tuple, sched: tuple, rec: tuple) -> None:
     """Dispatch to the fused two-neuron kernel or the general one (``sched`` = (dt, nsteps, rec_every))."""
     kern = two_neuron if state[0].shape[0] == 2 else general
     kern(state, feed, par, (float(sched[0]), int(sched[1]), int(sched[2]), method == "rk4"), rec)

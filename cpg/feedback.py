@@ -132,5 +132,6 @@ def feedback(margins: ArrayLike, mask: ArrayLike, k_s: float, *, empty: float = 
         raise ShapeError("mask", f"array of shape {m.shape}", f"shape (..., K, {n.shape[-1] if n.ndim else 'F'})")
     masked = np.where(m, n[..., None, :], np.inf)
     low = masked.min(axis=-1)
-    out = ks * np.maximum(low, 0.0)
-    return np.where(np.isinf(low), float(empty), out)
+    empty_row = np.isinf(low)
+    out = ks * np.maximum(np.where(empty_row, 0.0, low), 0.0)  # no 0 * inf for k_s = 0
+    return np.where(empty_row, float(empty), out)

@@ -202,70 +202,6 @@ def init_state(
     return CPGState(pack, arr("u", u, u_default), arr("v", v, np.zeros(n)), t)
 
 
-# --------------------------------------------------------------------------- numpy reference
-def _deriv_np(
-    pack: _Pack,
-    u: NDArray[np.float64],
-    v: NDArray[np.float64],
-    S: NDArray[np.float64],
-    y: NDArray[np.float64],
-    du: NDArray[np.float64],
-    dv: NDArray[np.float64],
-) -> None:
-    """Right-hand side of Eqs 1-2 on (n, B) arrays, written into ``du`` and ``dv``."""
-    np.maximum(u, 0.0, out=y)
-    np.einsum("ijb,jb->ib", pack.W, y, out=du)
-    du -= u
-    du -= pack.beta * v
-    du += pack.u0
-    du += S
-    du *= pack.inv_tau
-    np.subtract(y, v, out=dv)
-    dv *= pack.inv_taup
-
-
-def _run_numpy(
-    method: str,
-    pack: _Pack,
-    state: tuple[NDArray[np.float64], NDArray[np.float64]],
-    feed: tuple[NDArray[np.float64], int],
-    sched: tuple[float, int, int],
-    rec: tuple[NDArray[np.float64], NDArray[np.float64]],
-    scratch: dict[str, NDArray[np.float64]] | None = None,
-) -> None:
-    u, v = state
-    S, s_stride = feed
-    dt, nsteps, rec_every = sched
-    out_u, out_v = rec
-    shape = u.shape
-    if scratch is None:
-        scratch = {k: np.empty(shape) for k in ("y", "pu", "pv", "ku", "kv", "au", "av")}
-    y, pu, pv, ku, kv, au, av = (scratch[k] for k in ("y", "pu", "pv", "ku", "kv", "au", "av"))
-    for k in range(nsteps):
-        Sk = S[k * s_stride]
-        if method == "rk4":
-            _deriv_np(pack, u, v, Sk, y, ku, kv)
-            au[...] = ku
-            av[...] = kv
-            for h, wgt in ((0.5 * dt, 2.0), (0.5 * dt, 2.0), (dt, 1.0)):
-                np.multiply(ku, h, out=pu)
-                pu += u
-                np.multiply(kv, h, out=pv)
-                pv += v
-                _deriv_np(pack, pu, pv, Sk, y, ku, kv)
-                au += wgt * ku
-                av += wgt * kv
-            u += (dt / 6.0) * au
-            v += (dt / 6.0) * av
-        else:
-            _deriv_np(pack, u, v, Sk, y, ku, kv)
-            u += dt * ku
-            v += dt * kv
-        if rec_every > 0 and (k + 1) % rec_every == 0:
-            out_u[(k + 1) // rec_every] = u
-            out_v[(k + 1) // rec_every] = v
-
-
 def _run(
     backend: str,
     method: str,
@@ -284,7 +220,9 @@ def _run(
 
         _kernels.run(method, state, feed, (pack.inv_tau, pack.inv_taup, pack.beta, pack.u0, pack.W), sched, rec)
     else:
-        _run_numpy(method, pack, state, feed, sched, rec, scratch)
+        from .reference import run_numpy
+
+        run_numpy(method, pack, state, feed, sched, rec, scratch)
 
 
 # --------------------------------------------------------------------------- streaming API

@@ -5,7 +5,7 @@
 * ``PinocchioHand.ik_dls`` (damped least squares through Pinocchio, warm-started from the
   previous tick's posture, as a controller would).
 
-Targets follow a rotation stroke of the 50 mm cylinder. Target (issue C): at most 20 us per
+Targets follow a rotation stroke of the 50 mm cylinder. Target: at most 20 us per
 hand for the closed form. Also prints the per-diameter reachability report.
 
 Usage: ``python experiments/bench_kinematics.py``

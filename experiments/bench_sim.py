@@ -3,15 +3,15 @@
 1 ms physics, 100 Hz control, the calibrated default scenario at 50 mm (a load torque of
 2 mN m for the pymunk plant so the GFO has work to do). Prints both, with the split between
 plant (of which Chipmunk's physics steps and the GFO), controller and CPG, as a Markdown table.
-Targets (issue D): pymunk <= 0.3 s, kinematic >= 10x faster than pymunk. The GFO inside the
+Targets: pymunk <= 0.3 s for a 30 s episode, kinematic compiled <= 0.01 s. The GFO inside the
 pymunk plant uses a reused Clarabel solver per contact set and re-solves only when the holding
 set, the required torque (2 %) or the contacts' relative angles (0.05 rad) change; the number
 of re-solves is printed.
 
-The kinematic plant runs as one compiled kernel (:mod:`sim2d._fastloop`, identical results to
-the Python controller, which is timed as well); the compiled loop's time is reported in the
-controller column. The pymunk plant runs the same compiled controller per tick around its
-``step`` (``run_episode(..., fast=False)`` is the Python controller, timed as well).
+The control tick is one source (:mod:`sim2d.tick`): the kinematic episode is one compiled call
+(:func:`sim2d.tick.run_kinematic`), the pymunk plant runs the tick's two compiled halves around
+its ``step``; ``run_episode(..., fast=False)`` runs the same functions as Python, timed as well.
+The controller column of the kinematic rows is the whole loop.
 
 Usage: ``python experiments/bench_sim.py``
 """
@@ -32,9 +32,9 @@ def main() -> None:
     rows = []
     for label, plant, fast in (
         ("kinematic (compiled loop)", "kinematic", None),
-        ("kinematic (Python reference loop)", "kinematic", False),
-        ("pymunk (compiled controller)", "pymunk", None),
-        ("pymunk (Python controller)", "pymunk", False),
+        ("kinematic (same tick as Python)", "kinematic", False),
+        ("pymunk (compiled tick)", "pymunk", None),
+        ("pymunk (same tick as Python)", "pymunk", False),
     ):
         best = None
         for _ in range(3):

@@ -14,7 +14,7 @@ Failures are charged the time limit (1 s) in the shifted geometric mean (shift 1
 qpbenchmark. Times are wall clock around ``solver.solve(problem)`` (data update included), on
 one core.
 
-Batched section (issue F): the 4-contact soft-finger (elliptic) set with ``B = 10000``
+Batched section: the 4-contact soft-finger (elliptic) set with ``B = 10000``
 problems, solves per second on one core for the native backend batched (the kernel on arrays,
 and ``solve_many`` from problems to Solution objects), native one by one, and the reused
 Clarabel and cvxpy paths, side by side in the same run; the native answers are checked

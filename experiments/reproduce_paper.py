@@ -6,7 +6,8 @@ relative error of each, checks the paper's qualitative claims, and writes
 
 * ``fig9_analog.png``: y1, S1, w_oz and joint 1 against its limit, 30 s, both diameters;
 * ``fig5b_analog.png``: the free oscillator's outputs and triggers;
-* ``reproduction.md``: the table (also printed).
+* ``reproduction.md``: the table (also printed); with pymunk, a second pymunk column whose
+  feedback reads the measured joint angles (the IK of the physical fingertips).
 
 Figures are measured on steady cycles: ``warmup`` seconds (20 s, about 2.5 cycles) are
 simulated and dropped before the 30 s that are recorded and measured.
@@ -139,10 +140,16 @@ def _main(argv: list[str] | None = None) -> int:
     t0 = time.time()
     warm, dur = (10.0, 20.0) if args.quick else (20.0, 30.0)
     base = default_scenario(warmup=warm, duration=dur)
+    # the pymunk plant twice: feedback from the commanded joint angles, and from the angles the IK
+    # gives for the physical fingertips (what a real hand's encoders report)
+    variants = {p: (p, "commanded") for p in plants}
+    if "pymunk" in plants:
+        variants["pymunk measured-q"] = ("pymunk", "measured")
     episodes = {}
-    for plant in plants:
+    for label, (plant, source) in variants.items():
         for D in (0.050, 0.075):
-            episodes[(plant, D)] = run_episode(base.with_(diameter=D, plant=plant))
+            episodes[(label, D)] = run_episode(base.with_(diameter=D, plant=plant, joint_angles=source))
+    plants = list(variants)
     n_skip = int(round(warm / 7.0))
     lines = [
         f"Calibrated default scenario: k_s = {base.k_s:.4g} /rad, k_w = {base.k_w:.4g} rad/s, "
@@ -180,12 +187,12 @@ def _main(argv: list[str] | None = None) -> int:
     lines.append("")
     for claim, ok, detail in qualitative(ep50, ep75):
         lines.append(f"- [{'x' if ok else ' '}] {claim}: {detail}")
-    if "pymunk" in plants:
+    for label in (p for p in plants if p.startswith("pymunk")):
         lines.append("")
         for D in (0.050, 0.075):
-            m = episodes[("pymunk", D)].metrics()
+            m = episodes[(label, D)].metrics()
             lines.append(
-                f"pymunk {1e3 * D:.0f} mm: slip fraction {m.slip_fraction:.3f}, peak normal force "
+                f"{label} {1e3 * D:.0f} mm: slip fraction {m.slip_fraction:.3f}, peak normal force "
                 f"{m.peak_normal_force:.2f} N, GFO infeasible ticks {m.gfo_infeasible}"
             )
     report = "\n".join(lines) + "\n"

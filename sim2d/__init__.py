@@ -6,11 +6,11 @@ paper's figures (cycle, contact and non-contact periods, rotation per cycle).
 """
 
 from .controller import Controller
-from .state import Phase
 from .episode import Episode, EpisodeMetrics, run_episode
 from .errors import MissingExtraError, OutputPathError, ScenarioError, ScenarioFileError, SimError
 from .outputs import check_output_dir, check_output_file
 from .scenario import Scenario, default_scenario
+from .state import Phase
 
 __all__ = [
     "Controller",

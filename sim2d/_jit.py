@@ -36,7 +36,7 @@ def kernel(fn: Callable[..., Any]) -> Callable[..., Any]:
         return fn
     import numba
 
-    return numba.njit(cache=True)(fn)  # type: ignore[no-any-return]
+    return numba.njit(cache=True)(fn)
 
 
 def python_copy(module: ModuleType) -> ModuleType:
@@ -58,12 +58,12 @@ def python_copy(module: ModuleType) -> ModuleType:
 
 
 def fast_entry(fn: Any, *args: Any) -> Callable[..., Any]:
-    """A callable for ``fn(*args)``-typed calls: the compiled entry point if ``fn`` is a numba kernel."""
+    """Return a callable for ``fn(*args)``-typed calls: the compiled entry point if ``fn`` is a numba kernel."""
     if not hasattr(fn, "overloads"):
-        return fn  # type: ignore[no-any-return]
+        return fn
     sig = tuple(fn.typeof_pyval(a) for a in args)
     fn.compile(sig)
     try:
-        return fn.overloads[sig].entry_point  # type: ignore[no-any-return]
+        return fn.overloads[sig].entry_point
     except (KeyError, AttributeError):  # pragma: no cover - other numba versions
-        return fn  # type: ignore[no-any-return]
+        return fn

@@ -191,7 +191,7 @@ def _counts(plant: Any) -> dict[str, int]:
 
 
 def _run_kinematic(ctl: Controller, n_warm: int, K: int) -> Episode:
-    """The kinematic episode in one call of :func:`sim2d.tick.run_kinematic` (compiled or Python)."""
+    """Run the kinematic episode in one call of :func:`sim2d.tick.run_kinematic` (compiled or Python)."""
     rec = new_recorder(K, ctl.n_fingers)
     plant = new_kinematic_state(ctl.state.tips)
     t0 = time.perf_counter()
@@ -203,7 +203,7 @@ def _run_kinematic(ctl: Controller, n_warm: int, K: int) -> Episode:
 
 
 def _run_with_plant(ctl: Controller, n_warm: int, K: int) -> Episode:
-    """The closed loop around a physics plant: the tick's two halves around ``plant.step``."""
+    """Run the closed loop around a physics plant: the tick's two halves around ``plant.step``."""
     sc = ctl.scenario
     plant = make_plant(sc)
     rec = new_recorder(K, ctl.n_fingers)

@@ -38,7 +38,7 @@ F64 = NDArray[np.float64]
 
 
 class Phase(IntEnum):
-    """Phase of a finger group (docs/paper_readings.md §4 has the phase machine)."""
+    """Phase of a finger group (docs/paper_readings.md §5 has the phase machine)."""
 
     FREE = 0
     APPROACH = 1
@@ -167,7 +167,7 @@ def hand_consts(sc: Scenario) -> HandConsts:
 
 
 def tick_settings(sc: Scenario) -> TickSettings:
-    """Controller constants of a scenario."""
+    """Return the controller constants of a scenario."""
     return TickSettings(
         radius=float(sc.radius),
         grasp_height=float(sc.hand.grasp_height),
@@ -187,7 +187,15 @@ def oscillator_consts(sc: Scenario) -> OscillatorConsts:
     """CPG constants of a scenario (the mutual-inhibition network of :func:`cpg.mutual_inhibition`)."""
     p = sc.cpg
     W = cpg.mutual_inhibition(sc.inhibition, p).weights
-    par = (1.0 / p.tau, 1.0 / p.tau_prime, float(p.beta), float(W[0, 0]), float(W[0, 1]), float(W[1, 0]), float(W[1, 1]))
+    par = (
+        1.0 / p.tau,
+        1.0 / p.tau_prime,
+        float(p.beta),
+        float(W[0, 0]),
+        float(W[0, 1]),
+        float(W[1, 0]),
+        float(W[1, 1]),
+    )
     return OscillatorConsts(par, float(p.u0), float(sc.physics_dt), int(sc.substeps))
 
 

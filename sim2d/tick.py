@@ -94,7 +94,7 @@ def solve_fk(hand: Any, q: Any, tips: Any) -> None:
 
 @kernel
 def initial_posture(hand: Any, c: Any, q: Any, tips: Any) -> None:
-    """The FREE posture: each tip ``approach_distance`` outside the surface on its base's radial line."""
+    """Compute the FREE posture: each tip ``approach_distance`` outside the surface on its base's radial line."""
     F = q.shape[0]
     targets = tips  # reused as the target buffer, then overwritten by the FK
     limited = hand.finger_neuron == -1  # (F,) False
@@ -326,13 +326,8 @@ def record(k: int, st: Any, rec: Any, out: Any) -> None:
 
 
 @kernel
-def after_plant(k: int, st: Any, hand: Any, c: Any, osc: Any, rec: Any, out: Any) -> None:
-    """Everything after the plant: measured angles, CPG step, recording (tick ``k >= 0``), Eq 12 integration.
-
-    ``out`` = (angle [rad], omega [rad/s], contact (F,), normal force (F,) [N], tangential
-    force (F,) [N], slip (F,) [m/s], gfo_ok, fingertip positions (F, 3) [m]).
-    """
-    measure(st, hand, out[7])
+def finish_tick(k: int, st: Any, c: Any, osc: Any, rec: Any, out: Any) -> None:
+    """CPG step, recording (tick ``k >= 0``) and the Eq 12 integration, once the angles are measured."""
     cpg_step(st, osc)
     if k >= 0:
         record(k, st, rec, out)
@@ -344,18 +339,30 @@ def after_plant(k: int, st: Any, hand: Any, c: Any, osc: Any, rec: Any, out: Any
 
 
 @kernel
+def after_plant(k: int, st: Any, hand: Any, c: Any, osc: Any, rec: Any, out: Any) -> None:
+    """Everything after the plant: measured angles, CPG step, recording (tick ``k >= 0``), Eq 12 integration.
+
+    ``out`` = (angle [rad], omega [rad/s], contact (F,), normal force (F,) [N], tangential
+    force (F,) [N], slip (F,) [m/s], gfo_ok, fingertip positions (F, 3) [m]).
+    """
+    measure(st, hand, out[7])
+    finish_tick(k, st, c, osc, rec, out)
+
+
+@kernel
 def run_kinematic(n_warm: int, st: Any, hand: Any, c: Any, osc: Any, rec: Any, plant: Any) -> None:
-    """The whole episode with the kinematic plant: ``n_warm`` ticks, then ``len(rec.omega)`` recorded ones."""
+    """Run the whole episode with the kinematic plant: ``n_warm`` ticks, then ``len(rec.omega)`` recorded ones."""
     n_rec = rec.omega.shape[0]
     for n in range(n_warm + n_rec):
         control_tick(n * c.period, st, hand, c)
         omega = _kinematic_step(plant, st.tips, st.hold, st.w_cmd[0], c.period)
-        out = (plant.angle[0], omega, st.hold, plant.normal_force, plant.tangential_force, plant.slip, True, st.tips)
-        after_plant(n - n_warm, st, hand, c, osc, rec, out)
+        out = (plant.angle[0], omega, st.hold, plant.normal_force, plant.tangential_force, plant.slip, True)
+        st.q_measured[:] = st.q  # the tips follow the command exactly: the encoders read it
+        finish_tick(n - n_warm, st, c, osc, rec, out)
 
 
 def python_tick() -> ModuleType:
-    """This module's source executed as plain Python (the same functions, not compiled)."""
+    """Return this module's source executed as plain Python (the same functions, not compiled)."""
     import sys
 
     return python_copy(sys.modules[__name__])

@@ -13,15 +13,9 @@ that the plant moves once per control tick (no Python work per physics step):
   angle, so the joint saturates and presses the tip with the normal-force set-point of the grasp
   force optimisation (GFO) of this tick; the tangential pull follows from the tip's lag.
 
-GFO: for the holding contacts, :mod:`graspopt` (reused Clarabel solver per contact set, soft
-linear contacts, minimum total normal force, ``f_min``/``f_max`` bounds) finds the forces that
-deliver the torque ``load_torque + bearing_friction * w_cmd``; the set-points are its normal
-forces times ``1 + GFO_MARGIN``. It is re-solved only when the holding set changes, the
-required torque changes by more than 2 % (of itself, or of the torque the fingers' pre-load
-``F_MIN`` alone carries, whichever is larger) or the contacts' angles *relative to each other* have
-changed by more than ``GFO_ANGLE_TOL`` since the last solve (the problem is invariant to a
-common rotation, so a grasp turning with the object is not re-solved). An infeasible GFO (e.g. ``mu``
-too low for the load) squeezes at ``f_max`` and is reported in ``gfo_ok``.
+GFO: the holding fingers' normal-force set-points come from :class:`sim2d.grip.GripPlanner`
+(grasp force optimisation with :mod:`graspopt`, re-solved only when the grasp changes); an
+infeasible GFO squeezes at ``F_MAX`` and is reported in ``gfo_ok``.
 
 Fingertips do not spin (infinite moment of inertia): a spinning disk would roll and pass no
 tangential force. A non-spinning tip whose centre follows the controller's contact point on a
@@ -44,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MissingExtraError
+from ..grip import GripPlanner
 from ..scenario import Scenario
 from . import PlantOutput
 
@@ -99,20 +94,23 @@ class PymunkPlant:
         self.F = F
         self.ctrl: list[Any] = []
         self.joints: list[Any] = []
-        self.f_set = np.zeros(F)
-        self._gfo_key: tuple[Any, ...] | None = None
-        self._gfo_ok = True
-        self._solvers: dict[Any, Any] = {}
+        self.grip = GripPlanner(
+            F,
+            sc.radius,
+            (sc.mu, sc.mu_t),
+            (sc.load_torque, sc.bearing_friction),
+            (F_MIN, F_MAX),
+            GFO_MARGIN,
+            GFO_ANGLE_TOL,
+        )
         self._tick_started = False
-        self._out = PlantOutput(0.0, 0.0, np.zeros(F, bool), np.zeros(F), np.zeros(F), np.zeros(F), True, np.zeros((F, 3)))
+        self._out = PlantOutput(
+            0.0, 0.0, np.zeros(F, bool), np.zeros(F), np.zeros(F), np.zeros(F), True, np.zeros((F, 3))
+        )
         self._prev_target: list[tuple[float, float]] | None = None
         self._tip_pos: list[tuple[float, float]] = []
         #: wall time [s] spent in the GFO and in Chipmunk's steps; GFO solves made
         self.timing = {"gfo": 0.0, "physics": 0.0}
-        # torque the pre-load alone carries per holding finger: changes of the required torque
-        # far below it leave the GFO at its lower bounds and are not re-solved
-        self._tau_floor = F_MIN * sc.mu * sc.radius
-        self.gfo_solves = 0
 
     def _make_tips(self, tips: NDArray[np.float64]) -> None:
         pm = self.pm
@@ -140,58 +138,6 @@ class PymunkPlant:
         if rr < 1e-12:
             return x, y
         return x + TIP_RADIUS * x / rr, y + TIP_RADIUS * y / rr
-
-    # ------------------------------------------------------------------ GFO
-    def _gfo(self, holding: list[bool], omega_cmd: float, tip_pos: list[tuple[float, float]]) -> None:
-        import graspopt as go
-
-        sc = self.sc
-        idx = tuple(i for i in range(self.F) if holding[i])
-        if not idx:
-            self.f_set[:] = 0.0
-            self._gfo_ok = True
-            self._gfo_key = None
-            return
-        tau = sc.load_torque + sc.bearing_friction * max(omega_cmd, 0.0)
-        angs = [math.atan2(tip_pos[i][1], tip_pos[i][0]) for i in idx]
-        # the problem is invariant to a common rotation: compare the contacts' relative angles
-        rel = [math.remainder(a - angs[0], 2 * math.pi) for a in angs]
-        key = (idx, tau, rel)
-        if self._gfo_key is not None:
-            k_idx, k_tau, k_rel = self._gfo_key
-            if k_idx == idx and abs(tau - k_tau) <= 0.02 * max(abs(k_tau), self._tau_floor * len(idx)):
-                moved = 0.0
-                for a, b in zip(rel, k_rel):
-                    moved = max(moved, abs(a - b))
-                if moved < GFO_ANGLE_TOL:
-                    return
-        r = sc.radius
-        contacts = tuple(
-            go.Contact(
-                np.array([r * math.cos(a), r * math.sin(a), 0.0]),
-                np.array([-math.cos(a), -math.sin(a), 0.0]),
-                mu=sc.mu,
-                model=go.ContactModel.SOFT_LINEAR,
-                mu_t=sc.mu_t,
-                f_min=F_MIN,
-                f_max=F_MAX,
-            )
-            for a in angs
-        )
-        problem = go.GraspProblem(contacts, m_ext=np.array([0.0, 0.0, -tau]))
-        solver = self._solvers.get(problem.structure)
-        if solver is None:
-            solver = self._solvers[problem.structure] = go.make_solver(problem, "clarabel")
-        sol = solver.solve(problem)
-        self.gfo_solves += 1
-        self.f_set[:] = 0.0
-        if sol.ok:
-            self.f_set[list(idx)] = np.maximum(F_MIN, sol.normal * (1.0 + GFO_MARGIN))
-            self._gfo_ok = True
-        else:
-            self.f_set[list(idx)] = F_MAX
-            self._gfo_ok = False
-        self._gfo_key = key
 
     # ------------------------------------------------------------------ step
     def _handles(self) -> None:
@@ -273,9 +219,8 @@ class PymunkPlant:
         else:  # nothing moved since the end of the last tick
             tip_pos = self._tip_pos
         t0 = time.perf_counter()
-        self._gfo(hold, omega_cmd, tip_pos)
+        f_set = self.grip.update(hold, omega_cmd, tip_pos).tolist()
         t1 = time.perf_counter()
-        f_set = self.f_set.tolist()
         dt, n = self.dt, self.n_sub
         tick = dt * n
         targets = [self._tip_centre(x, y) for x, y in tips[:, :2].tolist()]
@@ -346,6 +291,11 @@ class PymunkPlant:
         out.tangential_force[:] = fts
         out.contact[:] = touch
         out.slip[:] = slips
-        out.gfo_ok = self._gfo_ok
+        out.gfo_ok = self.grip.ok
         self._tip_pos = pos
         return out
+
+    @property
+    def gfo_solves(self) -> int:
+        """Grasp force optimisations actually solved so far."""
+        return self.grip.solves

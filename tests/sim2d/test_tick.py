@@ -154,3 +154,59 @@ def test_python_tick_runs_without_numba():
     ref = run_episode(default_scenario(duration=15.0, feedback="role"), fast=False)
     np.testing.assert_array_equal(np.array(data["u"]), ref.u)  # the same Python, the same bits
     np.testing.assert_array_equal(np.array(data["q"]), ref.q)
+
+
+def test_tick_feedback_equals_the_cpg_library_reading():
+    """The per-tick Eqs 4-7 against cpg.feedback (vectorised, independent code) on random postures."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as hs
+
+    import cpg
+
+    ctl = Controller(default_scenario(), fast=False)
+    T, hand = ctl.tick, ctl.hand
+    limits = cpg.JointLimits(tuple(hand.lower), tuple(hand.upper))
+
+    @settings(max_examples=60, deadline=None)
+    @given(
+        q=hs.lists(hs.floats(-0.6, 1.8), min_size=12, max_size=12),
+        y=hs.tuples(hs.floats(-1, 1), hs.floats(-1, 1)),
+        ks=hs.floats(0, 50),
+        role=hs.booleans(),
+        measured=hs.booleans(),
+    )
+    def check(q, y, ks, role, measured):
+        st = ctl.state
+        qa = np.array(q).reshape(4, 3)
+        (st.q_measured if measured else st.q)[:] = qa
+        st.y[:] = np.maximum(y, 0.0)
+        c = ctl.settings._replace(k_s=ks, role_feedback=role, measured=measured)
+        T.feedback(st, hand, c)
+        m = cpg.finger_margin(qa, limits)
+        mask = cpg.role_mask(st.y[hand.finger_neuron] > 0) if role else cpg.group_mask(tuple(hand.finger_neuron), 2)
+        np.testing.assert_allclose(st.S, cpg.feedback(m, mask, ks), rtol=1e-15, atol=0)
+
+    check()
+
+
+def test_scalar_finger_kinematics_match_the_vectorised_and_pinocchio():
+    from graspopt.hand import FastFK, FastIK, PinocchioHand, fingertip_positions, ik_closed_form
+
+    g = default_scenario().hand
+    rng = np.random.default_rng(3)
+    lo, hi = np.array(g.lower), np.array(g.upper)
+    q = lo + (hi - lo) * rng.random((50, 4, 3))
+    tips = fingertip_positions(g, q)
+    fk = FastFK(g)
+    for n in range(50):
+        np.testing.assert_allclose(fk(q[n]), tips[n], atol=1e-14)
+        qi, ok = FastIK(g)(tips[n])
+        assert ok.all()
+        np.testing.assert_allclose(qi, ik_closed_form(g, tips[n]).q, atol=1e-12)
+        np.testing.assert_allclose(qi, q[n], atol=1e-9)
+    try:
+        hand = PinocchioHand.from_geometry(g)
+    except Exception:  # pinocchio missing: the vectorised reference above still ran
+        return
+    for n in range(5):
+        np.testing.assert_allclose(hand.fingertip_positions(q[n]), tips[n], atol=1e-12)
