@@ -65,8 +65,8 @@ def main() -> None:
     solves = int(rows[2][2].get("gfo_solves", 0))
     print(
         f"\npymunk target <= 0.3 s: {'met' if pym <= 0.3 else 'NOT met'} ({pym:.3f} s, GFO re-solved {solves} times in "
-        f"3000 ticks through a reused Clarabel solver); kinematic >= 10x faster than pymunk: "
-        f"{'met' if pym / kin >= 10 else 'NOT met'} ({pym / kin:.1f}x)."
+        f"3000 ticks through a reused Clarabel solver); kinematic compiled <= 0.01 s: "
+        f"{'met' if kin <= 0.01 else 'NOT met'} ({kin:.4f} s, {pym / kin:.1f}x faster than pymunk)."
     )
 
 

@@ -37,6 +37,13 @@ def _main(argv: Sequence[str] | None) -> int:
     r.add_argument("--duration", type=float, default=None, help="recorded seconds")
     r.add_argument("--k-s", type=float, default=None)
     r.add_argument("--k-w", type=float, default=None)
+    r.add_argument("--feedback", choices=("group", "role"), default=None, help="reading of Eqs 6-7")
+    r.add_argument(
+        "--joint-angles",
+        choices=("commanded", "measured"),
+        default=None,
+        help="joint angles the feedback reads (measured: the IK of the plant's physical fingertips)",
+    )
     r.add_argument("--gif", default=None, help="write an animated GIF")
     r.add_argument("--fig9", default=None, help="write the Fig 9 panels (PNG)")
     args = ap.parse_args(argv)
@@ -56,6 +63,8 @@ def _main(argv: Sequence[str] | None) -> int:
             "duration": args.duration,
             "k_s": args.k_s,
             "k_w": args.k_w,
+            "feedback": args.feedback,
+            "joint_angles": args.joint_angles,
         }
         sc = sc.with_(**{k: v for k, v in changes.items() if v is not None})
         ep = run_episode(sc)
@@ -63,7 +72,10 @@ def _main(argv: Sequence[str] | None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     m = ep.metrics()
-    print(f"{1e3 * sc.diameter:.0f} mm, {sc.plant} plant, {sc.duration:g} s recorded after {sc.warmup:g} s warm-up")
+    print(
+        f"{1e3 * sc.diameter:.0f} mm, {sc.plant} plant, {sc.joint_angles} joint angles, "
+        f"{sc.duration:g} s recorded after {sc.warmup:g} s warm-up"
+    )
     for k, v in m.as_dict().items():
         print(f"  {k:20s} {v:.4g}" if isinstance(v, float) else f"  {k:20s} {v}")
     split = ", ".join(f"{k} {v:.3f}" for k, v in ep.wall_time.items())

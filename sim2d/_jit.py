@@ -1,7 +1,8 @@
 """Compile-or-interpret: one source for the control tick, compiled when numba is there.
 
 :func:`kernel` marks a numba-compatible function. When :mod:`sim2d.tick` is imported normally
-and numba is installed (extra ``fast``), it returns ``numba.njit(cache=True)`` of the function;
+and numba is installed (extra ``fast``), it returns ``numba.njit(cache=True, error_model="numpy")``
+of the function (no zero-division checks: every division in the tick is guarded);
 otherwise the function itself. :func:`python_copy` executes a module's source a second time with
 :func:`kernel` returning the functions unchanged: the very same source, run as Python (what
 ``run_episode(..., fast=False)`` and machines without numba use).
@@ -36,7 +37,7 @@ def kernel(fn: Callable[..., Any]) -> Callable[..., Any]:
         return fn
     import numba
 
-    return numba.njit(cache=True)(fn)
+    return numba.njit(cache=True, error_model="numpy")(fn)
 
 
 def python_copy(module: ModuleType) -> ModuleType:
