@@ -8,6 +8,7 @@ paper's figures (cycle, contact and non-contact periods, rotation per cycle).
 from .controller import Controller
 from .episode import Episode, EpisodeMetrics, run_episode
 from .errors import MissingExtraError, OutputPathError, ScenarioError, ScenarioFileError, SimError
+from .grip import GripPlanner
 from .outputs import check_output_dir, check_output_file
 from .scenario import Scenario, default_scenario
 from .state import Phase
@@ -16,6 +17,7 @@ __all__ = [
     "Controller",
     "Episode",
     "EpisodeMetrics",
+    "GripPlanner",
     "MissingExtraError",
     "OutputPathError",
     "Phase",

@@ -51,6 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MissingExtraError, ParameterError
+from ..ipm.layout import Batch, new_output, structure_of
 from ..ipm.settings import DEFAULTS, INVALID_DATA, SETTING_KEYS, STATUS_NAMES
 from ..ipm.symbolic import KKTPattern, kkt_pattern
 from ..problem import GraspProblem, ObjectiveKind
@@ -230,6 +231,7 @@ class NativeSolver(ReusableSolver):
         self.engine: str = engine
         self.options = opts
         self.pattern: KKTPattern = kkt_pattern(self.structure)
+        self._structure = structure_of(self.pattern)
         self._nx = self.structure.n_vars
         self._settings = np.array(
             [_IR_CODE[opts[k]] if k == "iterative_refinement" else float(opts[k]) for k in SETTING_KEYS]
@@ -332,10 +334,8 @@ class NativeSolver(ReusableSolver):
         pat = self.pattern
         n, m = int(pat.dims[0]), int(pat.dims[1])
         B = A_vals.shape[0]
-        out_x, out_s, out_z = np.zeros((B, n)), np.zeros((B, m)), np.zeros((B, m))
-        tau, kappa = np.zeros(B), np.zeros(B)
-        status, iters = np.zeros(B, np.int64), np.zeros(B, np.int64)
-        info = np.zeros((B, 5))
+        out = new_output(B, n, m)
+        batch = Batch(A_vals, b, p_diag, warm, X0, S0, Z0)
         if self.engine == "numba":
             from ..ipm import kernel as kern
 
@@ -346,22 +346,13 @@ class NativeSolver(ReusableSolver):
                     "cached for later runs)",
                     lanes,
                 )
-            kern.solve_batch(
-                (0,) * lanes,
-                pat.dims, pat.soc_start, pat.soc_dim, pat.prog.rows, pat.prog.cols, pat.Kp, pat.Ki, pat.perm,
-                pat.sign, pat.pos_a, pat.pos_diag, pat.pos_soc, pat.pos_soc_ptr, pat.Lp, pat.Li, pat.rp_ptr,
-                pat.rp_i, pat.rp_pos, pat.prog.q, A_vals, b, p_diag, settings, warm, X0, S0, Z0, out_x, out_s,
-                out_z, tau, kappa, status, iters, info,
-            )  # fmt: skip
+            kern.solve_batch((0,) * lanes, self._structure, batch, settings, out)
             _READY.add(lanes)
         else:
             from ..ipm import numpy_engine
 
-            numpy_engine.solve_batch(
-                pat, A_vals, b, p_diag, settings, warm, X0, S0, Z0, out_x, out_s, out_z, tau, kappa, status,
-                iters, info,
-            )  # fmt: skip
-        return out_x, out_s, out_z, tau, kappa, status, iters, info
+            numpy_engine.solve_batch(pat, batch, settings, out)
+        return tuple(out)
 
     # ------------------------------------------------------------------ problems in, solutions out
     def solve(self, problem: GraspProblem, warm_start: bool = False) -> Solution:

@@ -8,7 +8,8 @@ Modules, in the order a solve uses them:
   engines and the adapter (no numba);
 * :mod:`.kernel` -- the compiled (numba) batch solver, problems in SIMD lanes, built on
   :mod:`.ldl` (fixed-pattern LDL'), :mod:`.cones` (Nesterov-Todd scaling and the cone
-  algebra) and :mod:`.kkt` (KKT assembly, multiply and refinement);
+  algebra) :mod:`.kkt` (KKT assembly, multiply and refinement) and :mod:`.lanes` (residuals,
+  termination and refilling of the SIMD lanes), with the argument groups of :mod:`.layout`;
 * :mod:`.numpy_engine` -- the same iteration vectorised in numpy, for machines without numba.
 
 :mod:`graspopt.backends.native` is the adapter that turns grasp problems into these arrays

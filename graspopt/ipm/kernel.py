@@ -15,8 +15,13 @@ function takes first: a tuple's length is part of its numba type, so each lane c
 compiled separately with constant trip counts (``L = 1`` runs 1.6x faster than a run-time 1).
 A lane that has converged is frozen (its iterate no longer changes) while the others go on;
 lanes never mix, so a lane's numerical trouble cannot spoil another's answer. Work arrays
-are allocated once per batch. All functions take plain arrays (numba-friendly);
-:mod:`.native` prepares them.
+are allocated once per batch. The entry point :func:`solve_batch` takes the named groups of
+:mod:`.layout` (:class:`~.layout.Structure`, :class:`~.layout.Batch`, :class:`~.layout.Output`);
+inside, arrays travel in small tuples: the iterate ``it = (x, s, z, tau, kappa)``, the lanes'
+numbers ``dat = (A values, b, P diagonal, norm of b)``, the residuals ``res`` and their norms
+``nrm``, the lanes' bookkeeping ``ctl = (owner, pending status, iterations)``. Each phase of an
+iteration is its own compiled function (numba types a few small functions much faster than one
+large one).
 """
 
 from __future__ import annotations
@@ -28,43 +33,21 @@ from numba import njit
 
 from .cones import add_e, apply_h, apply_w, circ, inv_circ, nt_scaling, step_to_boundary
 from .kkt import fill_h, refine, refined_solve
+from .lanes import finish, refill, residuals
 from .ldl import ldl_back2, ldl_factor
 from .settings import (
-    DINF,
     FASTMATH,
-    I_DCOST,
-    I_GAP,
-    I_PCOST,
-    I_RDUAL,
-    I_RPRIM,
     INSUFF,
-    MAXIT,
     NUMERR,
-    PINF,
     S_DYN_DELTA,
     S_DYN_EPS,
-    S_FEAS,
-    S_GAP_ABS,
-    S_GAP_REL,
-    S_INF_ABS,
-    S_INF_REL,
     S_IR_ABS,
     S_IR_MAX,
     S_IR_MODE,
     S_IR_REL,
-    S_KT,
-    S_MAX_ITER,
     S_MIN_STEP,
-    S_RFEAS,
-    S_RGAP_ABS,
-    S_RGAP_REL,
-    S_RINF_ABS,
-    S_RINF_REL,
-    S_RKT,
     S_STATIC_REG,
     S_STEP_FRAC,
-    S_WARM_SHIFT,
-    SOLVED,
 )
 
 _jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -75,66 +58,16 @@ _jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 
 
 @_jit
-def _load(lane, bi, A_vals, B_vals, P_vals, av, bv, pv, normb, Kx, pos_a, pos_diag, reg):
-    """Put problem ``bi`` into ``lane`` (data and the constant part of its KKT values)."""
-    n, m, nnza = pv.shape[0], bv.shape[0], av.shape[0]
-    for k in range(nnza):
-        av[k, lane] = A_vals[bi, k]
-        Kx[pos_a[k], lane] = A_vals[bi, k]
-    nb = 0.0
-    for r in range(m):
-        bv[r, lane] = B_vals[bi, r]
-        nb = max(nb, abs(B_vals[bi, r]))
-    normb[lane] = nb
-    for j in range(n):
-        pv[j, lane] = P_vals[bi, j]
-        Kx[pos_diag[j], lane] = P_vals[bi, j] + reg
-
-
-@_jit
-def solve_batch(  # noqa: D103
-    tag,
-    dims,
-    soc_start,
-    soc_dim,
-    a_rows,
-    a_cols,
-    Kp,
-    Ki,
-    perm,
-    sign,
-    pos_a,
-    pos_diag,
-    pos_soc,
-    pos_soc_ptr,
-    Lp,
-    Li,
-    rp_ptr,
-    rp_i,
-    rp_pos,
-    q,
-    A_vals,
-    B_vals,
-    P_vals,
-    settings,
-    warm,
-    X0,
-    S0,
-    Z0,
-    X,
-    S,
-    Z,
-    TAU,
-    KAPPA,
-    STATUS,
-    ITERS,
-    INFO,
-):
+def solve_batch(tag, st, batch, settings, out):
+    """Solve ``batch`` (:class:`~.layout.Batch`) of structure ``st`` into ``out``; ``L = len(tag)`` lanes."""
+    dims, soc_start, soc_dim, a_rows, a_cols, q = st.dims, st.soc_start, st.soc_dim, st.a_rows, st.a_cols, st.q
+    Kp, Ki, perm, sign = st.Kp, st.Ki, st.perm, st.sign
+    pos_diag, pos_soc, pos_soc_ptr = st.pos_diag, st.pos_soc, st.pos_soc_ptr
+    Lp, Li, rp_ptr, rp_i, rp_pos = st.Lp, st.Li, st.rp_ptr, st.rp_i, st.rp_pos
     n, m, nz, nn = dims[0], dims[1], dims[2], dims[3]
     nk = n + m
     nsoc = soc_start.size
     nnza = a_rows.size
-    B = A_vals.shape[0]
     L = len(tag)  # lanes: a tuple's length is a compile-time constant
     # ---- work arrays (dim, L), allocated once
     Kx = np.zeros((Ki.size, L))
@@ -199,13 +132,11 @@ def solve_batch(  # noqa: D103
     pending = np.zeros(L, np.int64)
     iters = np.zeros(L, np.int64)
     owner = np.full(L, -1, np.int64)  # problem held by each lane (-1: none)
-    max_iter = int(settings[S_MAX_ITER])
     reg = settings[S_STATIC_REG]
     deps, ddelta = settings[S_DYN_EPS], settings[S_DYN_DELTA]
     ir = (settings[S_IR_REL], settings[S_IR_ABS], int(settings[S_IR_MAX]))
     ir_mode = int(settings[S_IR_MODE])  # 0 never, 1 every lane, 2 lanes with dynamic regularisation
     frac, min_step = settings[S_STEP_FRAC], settings[S_MIN_STEP]
-    shift = settings[S_WARM_SHIFT]
     nu = nn + nsoc + 1.0  # degree of the cone product plus tau-kappa
     normq = 0.0
     for j in range(n):
@@ -220,159 +151,25 @@ def solve_batch(  # noqa: D103
     # Nesterov-Todd scaling is the identity, so a new problem takes its first step in the pass
     # that loads it (no separate initialisation solve; on the benchmark sets this start also
     # needs about one iteration fewer than Clarabel's least-squares one)
-    def residuals() -> None:
-        """r_x, r_z, r_tau and the norms of every lane at its current iterate."""
-        for lane in range(L):
-            xpx[lane] = 0.0
-        for j in range(n):
-            for lane in range(L):
-                px[j, lane] = pv[j, lane] * x[j, lane]
-                xpx[lane] += x[j, lane] * px[j, lane]
-                aty[j, lane] = 0.0
-        for r in range(m):
-            for lane in range(L):
-                rz[r, lane] = s[r, lane] - bv[r, lane] * tau[lane]
-        for k in range(nnza):
-            r, c = a_rows[k], a_cols[k]
-            for lane in range(L):
-                rz[r, lane] += av[k, lane] * x[c, lane]
-                aty[c, lane] += av[k, lane] * z[r, lane]
-        for lane in range(L):
-            qxv[lane] = bzv[lane] = 0.0
-            normx[lane] = nrx[lane] = npx[lane] = naty[lane] = 0.0
-            normz[lane] = norms[lane] = nrz[lane] = nas[lane] = 0.0
-        for j in range(n):
-            qj = q[j]
-            for lane in range(L):
-                rxj = px[j, lane] + aty[j, lane] + qj * tau[lane]
-                rx[j, lane] = rxj
-                qxv[lane] += qj * x[j, lane]
-                normx[lane] = max(normx[lane], abs(x[j, lane]))
-                nrx[lane] = max(nrx[lane], abs(rxj))
-                npx[lane] = max(npx[lane], abs(px[j, lane]))
-                naty[lane] = max(naty[lane], abs(aty[j, lane]))
-        for r in range(m):
-            for lane in range(L):
-                bzv[lane] += bv[r, lane] * z[r, lane]
-                normz[lane] = max(normz[lane], abs(z[r, lane]))
-                norms[lane] = max(norms[lane], abs(s[r, lane]))
-                nrz[lane] = max(nrz[lane], abs(rz[r, lane]))
-                nas[lane] = max(nas[lane], abs(rz[r, lane] + bv[r, lane] * tau[lane]))
-        for lane in range(L):
-            rtau[lane] = qxv[lane] + bzv[lane] + kappa[lane] + xpx[lane] / tau[lane]
-
+    it = (x, s, z, tau, kappa)
+    dat = (av, bv, pv, normb)
+    resid = (rx, rz, px, aty, rtau, xpx, qxv, bzv)
+    nrm = (normx, nrx, npx, naty, normz, norms, nrz, nas)
+    ctl = (owner, pending, iters)
+    sym = (nk, Kp, Ki, Lp, Li, rp_ptr, rp_i, rp_pos, sign)
+    cones = (nz, nn, soc_start, soc_dim)
     while True:
-        # ---------------- residuals and termination of the running lanes
-        residuals()
-        for lane in range(L):
-            bi = owner[lane]
-            if bi < 0:
-                continue
-            tl, kl = tau[lane], kappa[lane]
-            qx, bz = qxv[lane], bzv[lane]
-            pcost = (0.5 * xpx[lane] / tl + qx) / tl
-            dcost = (-0.5 * xpx[lane] / tl - bz) / tl
-            gap_abs = abs(pcost - dcost)
-            gap_rel = gap_abs / max(1.0, min(abs(pcost), abs(dcost)))
-            res_p = nrz[lane] / tl
-            res_d = nrx[lane] / tl
-            kt = kl / tl
-            inf_p = naty[lane] / max(1.0, normz[lane])
-            inf_d = max(npx[lane], nas[lane]) / max(1.0, normx[lane])
-            final = iters[lane] >= max_iter or pending[lane] >= 0
-            found = -1
-            for level in range(2):
-                if level == 0:
-                    ga, gr, fe = settings[S_GAP_ABS], settings[S_GAP_REL], settings[S_FEAS]
-                    ia, irr, ktt = settings[S_INF_ABS], settings[S_INF_REL], settings[S_KT]
-                else:
-                    if not final:
-                        break
-                    ga, gr, fe = settings[S_RGAP_ABS], settings[S_RGAP_REL], settings[S_RFEAS]
-                    ia, irr, ktt = settings[S_RINF_ABS], settings[S_RINF_REL], settings[S_RKT]
-                solved = (
-                    (gap_abs < ga or gap_rel < gr)
-                    and res_p < fe * max(1.0, normb[lane])
-                    and res_d < fe * max(1.0, normq + (normx[lane] + normz[lane]) / tl)
-                )
-                if kt <= 1.0 and solved:
-                    found = SOLVED
-                elif (kt > ktt or final) and iters[lane] > 0:
-                    if bz < -ia and inf_p < -irr * bz:
-                        found = PINF
-                    elif qx < -ia and inf_d < -irr * qx:
-                        found = DINF
-                if found >= 0:
-                    found += 5 if level == 1 else 0
-                    break
-            if found >= 0 or final:
-                STATUS[bi] = found if found >= 0 else (pending[lane] if pending[lane] >= 0 else MAXIT)
-                ITERS[bi] = iters[lane]
-                INFO[bi, I_PCOST] = pcost
-                INFO[bi, I_DCOST] = dcost
-                INFO[bi, I_GAP] = gap_abs
-                INFO[bi, I_RPRIM] = res_p
-                INFO[bi, I_RDUAL] = res_d
-                for j in range(n):
-                    X[bi, j] = x[j, lane]
-                for r in range(m):
-                    S[bi, r] = s[r, lane]
-                    Z[bi, r] = z[r, lane]
-                TAU[bi] = tl
-                KAPPA[bi] = kl
-                owner[lane] = -1
-        # ---------------- refill free lanes with new problems (or warm starts)
-        n_run = 0
-        loaded = False
-        for lane in range(L):
-            if owner[lane] < 0 and nxt < B:
-                bi = nxt
-                owner[lane] = bi
-                _load(lane, bi, A_vals, B_vals, P_vals, av, bv, pv, normb, Kx, pos_a, pos_diag, reg)
-                pending[lane] = -1
-                iters[lane] = 0
-                tau[lane] = 1.0
-                kappa[lane] = 1.0
-                for j in range(n):
-                    x[j, lane] = X0[bi, j] if warm[bi] else 0.0
-                for r in range(m):
-                    if warm[bi]:
-                        s[r, lane] = S0[bi, r] if r >= nz else 0.0
-                        z[r, lane] = Z0[bi, r]
-                    else:
-                        s[r, lane] = 0.0
-                        z[r, lane] = 0.0
-                for v in (s, z):
-                    if warm[bi]:  # the previous answer, pushed into the interior
-                        lift = 0.0
-                        for i in range(nz, nz + nn):
-                            lift = max(lift, shift - v[i, lane])
-                        for c in range(nsoc):
-                            r0, dd = soc_start[c], soc_dim[c]
-                            acc = 0.0
-                            for jj in range(r0 + 1, r0 + dd):
-                                acc += v[jj, lane] * v[jj, lane]
-                            lift = max(lift, shift - (v[r0, lane] - math.sqrt(acc)))
-                    else:
-                        lift = 1.0
-                    for i in range(nz, nz + nn):
-                        v[i, lane] += lift
-                    for c in range(nsoc):
-                        v[soc_start[c], lane] += lift
-                if warm[bi]:
-                    kappa[lane] = shift
-                nxt += 1
-                loaded = True
-            if owner[lane] >= 0:
-                n_run += 1
+        residuals(tag, st, it, dat, resid, nrm)
+        finish(tag, st, settings, it, dat, resid, nrm, ctl, out, normq)
+        nxt, n_run, loaded = refill(tag, st, batch, settings, it, dat, ctl, Kx, nxt)
         if n_run == 0:
             break
         if loaded:
-            residuals()
+            residuals(tag, st, it, dat, resid, nrm)
 
         # ---------------- factorise and solve [P, A'; A, -H] v = [-q; b] and the affine system
         nt_scaling(tag, s, z, nz, nn, soc_start, soc_dim, w, eta, lam, ok, tmp)
-        fill_h(tag, Kx, n, nz, nn, soc_start, soc_dim, w, eta, pos_diag, pos_soc, pos_soc_ptr, reg)
+        fill_h(tag, Kx, n, cones, (w, eta), (pos_diag, pos_soc, pos_soc_ptr), reg)
         # two right-hand sides: [-q; b] (sol1) and the affine step's [-r_x; -r_z + s] (sol2),
         # forward-substituted during the factorisation (elimination order)
         for j in range(n):
@@ -388,8 +185,7 @@ def solve_batch(  # noqa: D103
             for lane in range(L):
                 wv[k, lane] = rhs[pk, lane]
                 corr[k, lane] = rhs2[pk, lane]
-        ldl_factor(tag, nk, Kp, Ki, Kx, Lp, Li, rp_ptr, rp_i, rp_pos, sign, Lx, D, Y, dwork, yi, deps, ddelta, dyn,
-                   wv, corr, True)  # fmt: skip
+        ldl_factor(tag, sym, Kx, (Lx, D), (Y, dwork, yi), (deps, ddelta), dyn, (wv, corr), True)
         ldl_back2(tag, nk, Lp, Li, Lx, D, perm, wv, sol1, corr, sol2)
         anyneed = False
         for lane in range(L):

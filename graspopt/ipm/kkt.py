@@ -17,8 +17,15 @@ _jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 
 
 @_jit
-def fill_h(tag, Kx, n, nz, nn, soc_start, soc_dim, w, eta, pos_diag, pos_soc, pos_soc_ptr, reg):  # noqa: D103
-    """Write -(H + reg) into the row block of the KKT values."""
+def fill_h(tag, Kx, n, cones, scaling, pos, reg):
+    """Write -(H + reg) into the row block of the KKT values.
+
+    ``cones = (nz, nn, soc_start, soc_dim)``, ``scaling = (w, eta)``, ``pos = (pos_diag,
+    pos_soc, pos_soc_ptr)``.
+    """
+    nz, nn, soc_start, soc_dim = cones
+    w, eta = scaling
+    pos_diag, pos_soc, pos_soc_ptr = pos
     L = len(tag)
     for i in range(nz):
         for lane in range(L):
@@ -44,8 +51,9 @@ def fill_h(tag, Kx, n, nz, nn, soc_start, soc_dim, w, eta, pos_diag, pos_soc, po
 
 
 @_jit
-def kkt_mul(tag, v, out, n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta, tmp):  # noqa: D103
-    """Out = [P, A'; A, -H] v (unregularised)."""
+def kkt_mul(tag, v, out, kkt, tmp):
+    """Out = [P, A'; A, -H] v (unregularised); ``kkt`` as in :func:`refine`."""
+    n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta = kkt
     L = len(tag)
     for j in range(n):
         for lane in range(L):
@@ -78,7 +86,6 @@ def refine(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
     factorisation needed dynamic regularisation, or all lanes on request.
     """
     nk, Lp, Li, Lx, D, perm = pat
-    n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta = kkt
     wv, res, corr, kv, nres, prev, tol, tmp = work
     ir_rel, ir_abs, ir_max = ir
     L = len(tag)
@@ -94,7 +101,7 @@ def refine(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
         tol[lane] = ir_abs + ir_rel * t
         prev[lane] = math.inf if need[lane] else -1.0
     for _ in range(ir_max):
-        kkt_mul(tag, out, kv, n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta, tmp)
+        kkt_mul(tag, out, kv, kkt, tmp)
         for lane in range(L):
             nres[lane] = 0.0
         for k in range(nk):

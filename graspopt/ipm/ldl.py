@@ -17,12 +17,19 @@ _jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 
 
 @_jit
-def ldl_factor(tag, nk, Kp, Ki, Kx, Lp, Li, rp_ptr, rp_i, rp_pos, sign, Lx, D, Y, d, yi, eps, delta, dyn, w1, w2, fwd):  # noqa: D103
-    """LDL' of every lane's Kx; dyn[lane] = a pivot needed dynamic regularisation.
+def ldl_factor(tag, sym, Kx, fac, work, reg, dyn, rhs, fwd):
+    """LDL' of every lane's Kx into ``fac = (Lx, D)``; dyn[lane] = a pivot needed dynamic regularisation.
 
-    With ``fwd``, the forward substitution L w = w of two right-hand sides (given in
-    elimination order in ``w1``, ``w2``) is done on the fly, while each row of L is at hand.
+    ``sym = (nk, Kp, Ki, Lp, Li, rp_ptr, rp_i, rp_pos, sign)`` is the fixed pattern, ``work =
+    (Y, d, yi)`` scratch, ``reg = (eps, delta)`` the dynamic regularisation. With ``fwd``, the
+    forward substitution L w = w of two right-hand sides ``rhs = (w1, w2)`` (in elimination
+    order) is done on the fly, while each row of L is at hand.
     """
+    nk, Kp, Ki, Lp, Li, rp_ptr, rp_i, rp_pos, sign = sym
+    Lx, D = fac
+    Y, d, yi = work
+    eps, delta = reg
+    w1, w2 = rhs
     L = len(tag)
     for lane in range(L):
         dyn[lane] = False

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .layout import Batch, Output
 from .symbolic import KKTPattern
 
 __all__ = ["solve_batch"]
@@ -163,26 +164,10 @@ class _Cones:
         return np.maximum(a, 0.0)
 
 
-def solve_batch(
-    pat: KKTPattern,
-    A_vals: F,
-    B_vals: F,
-    P_vals: F,
-    settings: F,
-    warm: NDArray[np.bool_],
-    X0: F,
-    S0: F,
-    Z0: F,
-    X: F,
-    S: F,
-    Z: F,
-    TAU: F,
-    KAPPA: F,
-    STATUS: NDArray[np.int64],
-    ITERS: NDArray[np.int64],
-    INFO: F,
-) -> None:
-    """Solve a batch; same arguments and outputs as the compiled kernel (filled in place)."""
+def solve_batch(pat: KKTPattern, batch: Batch, settings: F, out: Output) -> None:
+    """Solve a batch; same arguments and outputs as the compiled kernel (``out`` filled in place)."""
+    A_vals, B_vals, P_vals, warm, X0, S0, Z0 = batch
+    X, S, Z, TAU, KAPPA, STATUS, ITERS, INFO = out
     st = dict(zip(_KEYS, settings, strict=True))
     n, m, nz, _ = (int(v) for v in pat.dims)
     nk = n + m

@@ -1,0 +1,248 @@
+"""Lane bookkeeping of the compiled kernel: residuals, termination and refilling of lanes.
+
+Each function works on all ``L = len(tag)`` lanes of :func:`graspopt.ipm.kernel.solve_batch`
+(see there for the tuples ``it``, ``dat``, ``res``, ``nrm``, ``ctl``): :func:`residuals` at the
+current iterates, :func:`finish` (Clarabel's termination tests, full and reduced accuracy; a
+finished lane writes its answer and is freed), :func:`refill` (a free lane takes the next
+problem, cold or warm started).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .settings import (
+    DINF,
+    FASTMATH,
+    I_DCOST,
+    I_GAP,
+    I_PCOST,
+    I_RDUAL,
+    I_RPRIM,
+    MAXIT,
+    PINF,
+    S_FEAS,
+    S_GAP_ABS,
+    S_GAP_REL,
+    S_INF_ABS,
+    S_INF_REL,
+    S_KT,
+    S_MAX_ITER,
+    S_RFEAS,
+    S_RGAP_ABS,
+    S_RGAP_REL,
+    S_RINF_ABS,
+    S_RINF_REL,
+    S_RKT,
+    S_STATIC_REG,
+    S_WARM_SHIFT,
+    SOLVED,
+)
+
+__all__ = ["finish", "refill", "residuals"]
+
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+
+
+@_jit
+def _load(lane, bi, batch, dat, Kx, st, reg):
+    """Put problem ``bi`` into ``lane`` (data and the constant part of its KKT values)."""
+    A_vals, B_vals, P_vals = batch.A_vals, batch.B_vals, batch.P_vals
+    av, bv, pv, normb = dat
+    pos_a, pos_diag = st.pos_a, st.pos_diag
+    n, m, nnza = pv.shape[0], bv.shape[0], av.shape[0]
+    for k in range(nnza):
+        av[k, lane] = A_vals[bi, k]
+        Kx[pos_a[k], lane] = A_vals[bi, k]
+    nb = 0.0
+    for r in range(m):
+        bv[r, lane] = B_vals[bi, r]
+        nb = max(nb, abs(B_vals[bi, r]))
+    normb[lane] = nb
+    for j in range(n):
+        pv[j, lane] = P_vals[bi, j]
+        Kx[pos_diag[j], lane] = P_vals[bi, j] + reg
+
+
+@_jit
+def residuals(tag, st, it, dat, res, nrm):
+    """r_x, r_z, r_tau and the norms of every lane at its current iterate."""
+    n, m = st.dims[0], st.dims[1]
+    nnza = st.a_rows.size
+    L = len(tag)
+    a_rows, a_cols, q = st.a_rows, st.a_cols, st.q
+    x, s, z, tau, kappa = it
+    av, bv, pv, normb = dat
+    rx, rz, px, aty, rtau, xpx, qxv, bzv = res
+    normx, nrx, npx, naty, normz, norms, nrz, nas = nrm
+    for lane in range(L):
+        xpx[lane] = 0.0
+    for j in range(n):
+        for lane in range(L):
+            px[j, lane] = pv[j, lane] * x[j, lane]
+            xpx[lane] += x[j, lane] * px[j, lane]
+            aty[j, lane] = 0.0
+    for r in range(m):
+        for lane in range(L):
+            rz[r, lane] = s[r, lane] - bv[r, lane] * tau[lane]
+    for k in range(nnza):
+        r, c = a_rows[k], a_cols[k]
+        for lane in range(L):
+            rz[r, lane] += av[k, lane] * x[c, lane]
+            aty[c, lane] += av[k, lane] * z[r, lane]
+    for lane in range(L):
+        qxv[lane] = bzv[lane] = 0.0
+        normx[lane] = nrx[lane] = npx[lane] = naty[lane] = 0.0
+        normz[lane] = norms[lane] = nrz[lane] = nas[lane] = 0.0
+    for j in range(n):
+        qj = q[j]
+        for lane in range(L):
+            rxj = px[j, lane] + aty[j, lane] + qj * tau[lane]
+            rx[j, lane] = rxj
+            qxv[lane] += qj * x[j, lane]
+            normx[lane] = max(normx[lane], abs(x[j, lane]))
+            nrx[lane] = max(nrx[lane], abs(rxj))
+            npx[lane] = max(npx[lane], abs(px[j, lane]))
+            naty[lane] = max(naty[lane], abs(aty[j, lane]))
+    for r in range(m):
+        for lane in range(L):
+            bzv[lane] += bv[r, lane] * z[r, lane]
+            normz[lane] = max(normz[lane], abs(z[r, lane]))
+            norms[lane] = max(norms[lane], abs(s[r, lane]))
+            nrz[lane] = max(nrz[lane], abs(rz[r, lane]))
+            nas[lane] = max(nas[lane], abs(rz[r, lane] + bv[r, lane] * tau[lane]))
+    for lane in range(L):
+        rtau[lane] = qxv[lane] + bzv[lane] + kappa[lane] + xpx[lane] / tau[lane]
+
+
+@_jit
+def finish(tag, st, settings, it, dat, res, nrm, ctl, out, normq):
+    """Termination test of the running lanes; a finished lane writes its answer and is freed."""
+    n, m = st.dims[0], st.dims[1]
+    L = len(tag)
+    x, s, z, tau, kappa = it
+    av, bv, pv, normb = dat
+    rx, rz, px, aty, rtau, xpx, qxv, bzv = res
+    normx, nrx, npx, naty, normz, norms, nrz, nas = nrm
+    owner, pending, iters = ctl
+    X, S, Z, TAU, KAPPA, STATUS, ITERS, INFO = out
+    max_iter = int(settings[S_MAX_ITER])
+    for lane in range(L):
+        bi = owner[lane]
+        if bi < 0:
+            continue
+        tl, kl = tau[lane], kappa[lane]
+        qx, bz = qxv[lane], bzv[lane]
+        pcost = (0.5 * xpx[lane] / tl + qx) / tl
+        dcost = (-0.5 * xpx[lane] / tl - bz) / tl
+        gap_abs = abs(pcost - dcost)
+        gap_rel = gap_abs / max(1.0, min(abs(pcost), abs(dcost)))
+        res_p = nrz[lane] / tl
+        res_d = nrx[lane] / tl
+        kt = kl / tl
+        inf_p = naty[lane] / max(1.0, normz[lane])
+        inf_d = max(npx[lane], nas[lane]) / max(1.0, normx[lane])
+        final = iters[lane] >= max_iter or pending[lane] >= 0
+        found = -1
+        for level in range(2):
+            if level == 0:
+                ga, gr, fe = settings[S_GAP_ABS], settings[S_GAP_REL], settings[S_FEAS]
+                ia, irr, ktt = settings[S_INF_ABS], settings[S_INF_REL], settings[S_KT]
+            else:
+                if not final:
+                    break
+                ga, gr, fe = settings[S_RGAP_ABS], settings[S_RGAP_REL], settings[S_RFEAS]
+                ia, irr, ktt = settings[S_RINF_ABS], settings[S_RINF_REL], settings[S_RKT]
+            solved = (
+                (gap_abs < ga or gap_rel < gr)
+                and res_p < fe * max(1.0, normb[lane])
+                and res_d < fe * max(1.0, normq + (normx[lane] + normz[lane]) / tl)
+            )
+            if kt <= 1.0 and solved:
+                found = SOLVED
+            elif (kt > ktt or final) and iters[lane] > 0:
+                if bz < -ia and inf_p < -irr * bz:
+                    found = PINF
+                elif qx < -ia and inf_d < -irr * qx:
+                    found = DINF
+            if found >= 0:
+                found += 5 if level == 1 else 0
+                break
+        if found >= 0 or final:
+            STATUS[bi] = found if found >= 0 else (pending[lane] if pending[lane] >= 0 else MAXIT)
+            ITERS[bi] = iters[lane]
+            INFO[bi, I_PCOST] = pcost
+            INFO[bi, I_DCOST] = dcost
+            INFO[bi, I_GAP] = gap_abs
+            INFO[bi, I_RPRIM] = res_p
+            INFO[bi, I_RDUAL] = res_d
+            for j in range(n):
+                X[bi, j] = x[j, lane]
+            for r in range(m):
+                S[bi, r] = s[r, lane]
+                Z[bi, r] = z[r, lane]
+            TAU[bi] = tl
+            KAPPA[bi] = kl
+            owner[lane] = -1
+
+
+@_jit
+def refill(tag, st, batch, settings, it, dat, ctl, Kx, nxt):
+    """Load new problems (or warm starts) into free lanes; returns (next problem, running lanes, loaded)."""
+    n, m, nz, nn = st.dims[0], st.dims[1], st.dims[2], st.dims[3]
+    soc_start, soc_dim = st.soc_start, st.soc_dim
+    nsoc = soc_start.size
+    L = len(tag)
+    B = batch.A_vals.shape[0]
+    warm, X0, S0, Z0 = batch.warm, batch.X0, batch.S0, batch.Z0
+    x, s, z, tau, kappa = it
+    owner, pending, iters = ctl
+    reg = settings[S_STATIC_REG]
+    shift = settings[S_WARM_SHIFT]
+    n_run = 0
+    loaded = False
+    for lane in range(L):
+        if owner[lane] < 0 and nxt < B:
+            bi = nxt
+            owner[lane] = bi
+            _load(lane, bi, batch, dat, Kx, st, reg)
+            pending[lane] = -1
+            iters[lane] = 0
+            tau[lane] = 1.0
+            kappa[lane] = 1.0
+            for j in range(n):
+                x[j, lane] = X0[bi, j] if warm[bi] else 0.0
+            for r in range(m):
+                if warm[bi]:
+                    s[r, lane] = S0[bi, r] if r >= nz else 0.0
+                    z[r, lane] = Z0[bi, r]
+                else:
+                    s[r, lane] = 0.0
+                    z[r, lane] = 0.0
+            for v in (s, z):
+                if warm[bi]:  # the previous answer, pushed into the interior
+                    lift = 0.0
+                    for i in range(nz, nz + nn):
+                        lift = max(lift, shift - v[i, lane])
+                    for c in range(nsoc):
+                        r0, dd = soc_start[c], soc_dim[c]
+                        acc = 0.0
+                        for jj in range(r0 + 1, r0 + dd):
+                            acc += v[jj, lane] * v[jj, lane]
+                        lift = max(lift, shift - (v[r0, lane] - math.sqrt(acc)))
+                else:
+                    lift = 1.0
+                for i in range(nz, nz + nn):
+                    v[i, lane] += lift
+                for c in range(nsoc):
+                    v[soc_start[c], lane] += lift
+            if warm[bi]:
+                kappa[lane] = shift
+            nxt += 1
+            loaded = True
+        if owner[lane] >= 0:
+            n_run += 1
+
+    return nxt, n_run, loaded
