@@ -15,10 +15,12 @@ qpbenchmark. Times are wall clock around ``solver.solve(problem)`` (data update 
 one core.
 
 Batched section: the 4-contact soft-finger (elliptic) set with ``B = 10000``
-problems, solves per second on one core for the native backend batched (the kernel on arrays,
-and ``solve_many`` from problems to Solution objects), native one by one, and the reused
-Clarabel and cvxpy paths, side by side in the same run; the native answers are checked
-against Clarabel's (status and objective to 1e-6).
+problems, solves per second on one core for every path side by side in the same run:
+``GraspBatch`` (arrays in, arrays out), the native kernel on prepared arrays (64 lanes; one
+lane; the numpy engine), ``solve_many`` from problems to Solution objects, native one by one,
+and the reused Clarabel and cvxpy paths; the native answers are checked against Clarabel's
+(status and objective to 1e-6) and GraspBatch against solve_many; the floating-point work per
+solve is counted from the KKT pattern and set against the core's peak.
 
 Usage: ``python experiments/bench_solvers.py [--per-set 20] [--batch 10000] [--out FILE] [--readme]``
 """
@@ -33,6 +35,7 @@ import sys
 import time
 from datetime import date
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -133,11 +136,55 @@ def _rate(seconds: float, count: int) -> float:
     return count / seconds if seconds > 0 else float("inf")
 
 
+def as_batch(probs: list[go.GraspProblem]) -> go.GraspBatch:
+    """Return the same problems as one :class:`graspopt.GraspBatch` (arrays)."""
+    cs = [p.contacts for p in probs]
+    return go.GraspBatch(
+        np.array([[c.position for c in row] for row in cs]),
+        np.array([[c.normal for c in row] for row in cs]),
+        mu=np.array([[c.mu for c in row] for row in cs]),
+        models=[c.model.value for c in cs[0]],
+        mu_t=np.array([[c.mu_t for c in row] for row in cs]),
+        f_ext=np.array([p.f_ext for p in probs]),
+        r_ext=np.array([p.r_ext for p in probs]),
+        m_ext=np.array([p.m_ext for p in probs]),
+    )
+
+
+def flops_per_iteration(pattern: object) -> int:
+    """Floating-point operations of one interior-point iteration of one problem (counted from the pattern).
+
+    The LDL' factorisation (up-looking: for each entry of L, one multiply-add per earlier entry
+    of its column, plus a division and an update of the pivot), three solves with L, D, L'
+    (the two right-hand sides of the predictor and the corrector's), and about 12 passes over
+    the KKT vectors and 6 over the A entries (residuals, scaling, step, cone algebra) at 2
+    operations each; what is not counted (square roots, the few cone-block products) is a few
+    percent.
+    """
+    pat: Any = pattern
+    Lp = np.asarray(pat.Lp)
+    col = np.diff(Lp)
+    factor = int((col * (col + 1)).sum() + 3 * col.sum())
+    nk = int(pat.dims[0] + pat.dims[1])
+    solves = 3 * (4 * int(Lp[-1]) + nk)
+    vectors = 12 * 2 * nk + 6 * 2 * int(np.asarray(pat.pos_a).size)
+    return factor + solves + vectors
+
+
 def batched_section(batch: int, seed: int) -> list[str]:
     """Native batched vs one-by-one vs reused Clarabel / cvxpy on the 4-contact soft set."""
     probs = make_set("soft_elliptic", 4, batch, seed + 1)
     solver = go.make_solver(probs[0], "native")
     solver.solve_batch(probs[:64])  # compile / load the kernel before timing
+    gb = as_batch(probs)
+    gb.solve()
+    t_gb = np.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        r = gb.solve()
+        _ = (r.forces, r.margins, r.objective)
+        t_gb = min(t_gb, time.perf_counter() - t0)
+    gb_sols = r.to_solutions()
     t0 = time.perf_counter()
     arrays = solver.arrays(probs)
     t_arrays = time.perf_counter() - t0
@@ -195,6 +242,7 @@ def batched_section(batch: int, seed: int) -> list[str]:
     def row(label: str, rate: float) -> None:
         lines.append(f"| {label} | {rate:,.0f} | {1e6 / rate:.1f} | {rate / clar:.1f}x |")
 
+    row("`GraspBatch.solve` (arrays -> forces, margins, objective)", _rate(t_gb, batch))
     row("native batched: kernel on arrays (64 lanes, batch inside)", _rate(t_kernel, batch))
     row(f"native batched: kernel on arrays (1 lane, batch outside; B = {k_outer})", _rate(t_outer, k_outer))
     row(f"native batched: numpy engine (no numba; B = {k_np})", _rate(t_np, k_np))
@@ -209,13 +257,37 @@ def batched_section(batch: int, seed: int) -> list[str]:
             row(label, _rate(rows[name][0], rows[name][1]))
     kernel_rate = _rate(t_kernel, batch)
     many_rate = _rate(t_many, batch)
+    gb_rate = _rate(t_gb, batch)
+    one_rate = _rate(rows["native"][0], rows["native"][1]) if "native" in rows else 0.0
+    same = sum(
+        a.status is b.status and (not b.ok or np.allclose(a.x, b.x, rtol=0, atol=1e-9))
+        for a, b in zip(gb_sols, many, strict=True)
+    )
+    res = solver.solve_arrays(*arrays)
+    iters = float(res.iterations.mean())
+    fl = flops_per_iteration(solver.pattern) * iters
+    peak = 2.6e9 * 32  # one Ice Lake core: 2 AVX-512 FMA units x 8 doubles x 2 flops, 2.6 GHz
+    achieved = fl * kernel_rate
+
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "NOT met"
+
     lines += [
         "",
-        f"Target check: batched native (kernel) {kernel_rate:,.0f} solves/s (target >= 50,000) -> "
-        f"{'met' if kernel_rate >= 50_000 else 'NOT met'}; {kernel_rate / clar:.1f}x reused clarabel "
-        f"(target >= 10x) -> {'met' if kernel_rate >= 10 * clar else 'NOT met'}. Including the gather of "
-        f"the problems' numbers and the Solution objects (`solve_many`): {many_rate:,.0f} solves/s, "
-        f"{many_rate / clar:.1f}x.",
+        f"GraspBatch == solve_many: {same}/{batch} rows with the same status and x to 1e-9.",
+        f"Work per solve: {iters:.2f} iterations x {flops_per_iteration(solver.pattern):,} flops = "
+        f"{fl / 1e3:,.1f} kflop; at {kernel_rate:,.0f} solves/s the kernel does {achieved / 1e9:.2f} GFLOP/s, "
+        f"{100 * achieved / peak:.1f} % of this core's peak ({peak / 1e9:.0f} GFLOP/s: 2 AVX-512 FMA units at "
+        "2.6 GHz). The sparse LDL' of a 4-contact problem is tiny (short columns, index-bound), so the "
+        "kernel is limited by loads and index arithmetic, not by floating-point throughput.",
+        "",
+        "Targets (x reused clarabel one by one):",
+        f"- GraspBatch >= 9x: {gb_rate / clar:.1f}x -> {verdict(gb_rate >= 9 * clar)}",
+        f"- solve_many >= 9x: {many_rate / clar:.1f}x -> {verdict(many_rate >= 9 * clar)}",
+        f"- kernel >= 15x and >= 100,000/s: {kernel_rate / clar:.1f}x, {kernel_rate:,.0f}/s -> "
+        f"{verdict(kernel_rate >= 15 * clar and kernel_rate >= 100_000)}",
+        f"- native one by one >= 3x (<= 45 us): {one_rate / clar:.1f}x, "
+        f"{1e6 / one_rate if one_rate else float('nan'):.0f} us -> {verdict(one_rate >= 3 * clar)}",
     ]
     return lines
 

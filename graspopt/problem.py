@@ -167,6 +167,9 @@ class Structure:
 _STRUCTURES: dict[Structure, Structure] = {}
 
 
+_STRUCTURE_KEYS: dict[tuple[object, ...], Structure] = {}
+
+
 def _interned(st: Structure) -> Structure:
     """Return the one shared instance of ``st`` (its cached properties are then computed once)."""
     got = _STRUCTURES.get(st)
@@ -253,14 +256,19 @@ class GraspProblem:
 
     def _make_structure(self) -> Structure:
         obj = self.objective
-        return _interned(
-            Structure(
-                models=tuple(c.model for c in self.contacts),
-                upper=tuple(math.isfinite(c.f_max) for c in self.contacts),
-                objective=obj.kind,
-                budget=obj.kind is ObjectiveKind.MAX_MARGIN and math.isfinite(obj.normal_budget),
+        models = tuple(c.model for c in self.contacts)
+        upper = tuple(c.f_max != math.inf for c in self.contacts)  # f_max is validated: > 0, not NaN
+        budget = obj.kind is ObjectiveKind.MAX_MARGIN and math.isfinite(obj.normal_budget)
+        key = (models, upper, obj.kind, budget)
+        # a plain-tuple key finds the shared instance without building a Structure first
+        got = _STRUCTURE_KEYS.get(key)
+        if got is None:
+            if len(_STRUCTURE_KEYS) >= 4096:
+                _STRUCTURE_KEYS.clear()
+            got = _STRUCTURE_KEYS[key] = _interned(
+                Structure(models=models, upper=upper, objective=obj.kind, budget=budget)
             )
-        )
+        return got
 
     @property
     def n_vars(self) -> int:

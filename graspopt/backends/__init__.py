@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -29,6 +29,7 @@ from ..errors import BackendNotAvailableError, MissingExtraError, ParameterError
 from ..problem import GraspProblem, Structure
 from ..solution import Solution
 from ._base import ReusableSolver, require_problem
+from ._lazy import LazySolutions
 
 __all__ = [
     "BACKENDS",
@@ -152,11 +153,13 @@ def solve(problem: GraspProblem, backend: str = "auto", **options: Any) -> Solut
     return make_solver(problem, backend, **options).solve(problem)
 
 
-def solve_many(problems: Iterable[GraspProblem], backend: str = "auto", **options: Any) -> list[Solution]:
+def solve_many(problems: Iterable[GraspProblem], backend: str = "auto", **options: Any) -> Sequence[Solution]:
     """Solve a batch, building one reusable solver per structure met.
 
     Problems of one structure go to the solver together (:meth:`ReusableSolver.solve_batch`;
-    the native backend solves them in one compiled call). Returns the solutions in input order.
+    the native backend solves them in one compiled call). Returns the solutions in input order,
+    as a sequence that builds each :class:`~graspopt.Solution` when it is first read
+    (:class:`~graspopt.backends._lazy.LazySolutions`; ``list(...)`` builds them all).
     """
     try:
         plist = list(problems)
@@ -167,10 +170,15 @@ def solve_many(problems: Iterable[GraspProblem], backend: str = "auto", **option
     groups: dict[Structure, list[int]] = {}
     for k, p in enumerate(plist):
         groups.setdefault(p.structure, []).append(k)
-    out: list[Solution | None] = [None] * len(plist)
+    out = LazySolutions(len(plist))
     for idx in groups.values():
         name = _resolve(backend, len(idx), options).name  # auto: a large batch is worth the native kernel
         solver = make_solver(plist[idx[0]], name, **options)
-        for k, sol in zip(idx, solver.solve_batch([plist[k] for k in idx]), strict=True):
-            out[k] = sol
-    return [s for s in out if s is not None]
+        group = [plist[k] for k in idx]
+        lazy = getattr(solver, "solve_batch_lazy", None)
+        if lazy is not None:
+            out.assign(idx, lazy(group))
+        else:
+            for k, sol in zip(idx, solver.solve_batch(group), strict=True):
+                out.put(k, sol)
+    return out

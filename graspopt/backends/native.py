@@ -43,7 +43,7 @@ from __future__ import annotations
 import importlib.util
 import logging
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -385,11 +385,23 @@ class NativeSolver(ReusableSolver):
         problems = list(problems)
         if not problems:
             return []
+        make = self.solve_batch_lazy(problems, warm_start)
+        return [make(k) for k in range(len(problems))]
+
+    def solve_batch_lazy(
+        self, problems: Sequence[GraspProblem], warm_start: NativeResult | None = None
+    ) -> Callable[[int], Solution]:
+        """Solve in one kernel call; returns ``make(k)``, which builds problem ``k``'s Solution when called."""
+        problems = list(problems)
         t0 = time.perf_counter()
         A_vals, b, p_diag = self.arrays(problems)
         res = self.solve_arrays(A_vals, b, p_diag, warm_start)
-        each = (time.perf_counter() - t0) / len(problems)
-        return [self._solution(p, res, k, each) for k, p in enumerate(problems)]
+        each = (time.perf_counter() - t0) / max(1, len(problems))
+
+        def make(k: int) -> Solution:
+            return self._solution(problems[k], res, k, each)
+
+        return make
 
     def _resolve(self, problem: GraspProblem) -> Solution:
         opts = {k: v for k, v in self.options.items() if v != DEFAULTS[k]}
