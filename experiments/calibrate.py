@@ -13,13 +13,20 @@ cycles (``warmup`` seconds simulated and dropped first), plus 0.1 x the mean err
 a penalty for violating the paper's qualitative claims: one unit per claim that fails as
 ``reproduce_paper.qualitative`` checks it on the two episodes, plus graded terms for joint 1 of
 every finger staying 0.02 rad inside its limit at 50 mm and reaching it at 75 mm, and for a
-joint other than joint 1 limiting the finger at the initial grasp. Differential evolution (seeded, 2 workers) then a
-Nelder-Mead polish.
+joint other than joint 1 limiting the finger at the initial grasp.
 
-Robustness: each calibrated parameter is moved by -10 % and +10 % on its own and the worst
-error over the eight figures is reported (goal: still within 15 %).
+Search: ``--starts`` independent differential-evolution runs (seeds ``seed, seed + 1, ...``, in
+parallel on ``--workers`` processes, with progress), then a Nelder-Mead polish of the best
+``--polish`` of them; the spread of the starts is printed and the best fit is shipped. Every
+start is deterministic, so the same seeds and budget give the same scenario bit for bit.
+``--robust`` polishes on the worst case over the one-at-a-time perturbations instead (so the
+shipped set sits where the fit is flattest); ``--min-rise R`` adds a penalty when S1's early
+rise in a rotation is below ``R`` of its swing while holding.
 
-Usage: ``python experiments/calibrate.py [--quick] [--out sim2d/data/default_scenario.toml]``
+Robustness: each calibrated parameter is moved on its own, controller parameters by -/+10 % and
+hand dimensions by -/+5 %, and the worst error over the eight figures is reported.
+
+Usage: ``python experiments/calibrate.py [--quick] [--starts 5] [--robust] [--out FILE.toml]``
 """
 
 from __future__ import annotations
@@ -34,6 +41,8 @@ import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # reproduce_paper's claim checks
+
+from reproduce_paper import s_rise  # noqa: E402 - after the path insert above
 
 from graspopt.cli import OneLineParser, guarded
 from graspopt.hand import DEFAULT_GEOMETRY, contact_targets, ik_closed_form
@@ -79,6 +88,9 @@ def scenario(x: np.ndarray, diameter: float, **kw: float) -> Scenario:
 
 
 _CLAIMS: dict[tuple[float, ...], float] = {}
+_RISE: dict[tuple[float, ...], float] = {}
+#: required early rise of S1 (fraction of its swing while holding; 0: not required), set by --min-rise
+MIN_RISE = [0.0]
 
 
 def figures(x: np.ndarray) -> dict[float, tuple[float, float, float, float]] | None:
@@ -112,7 +124,10 @@ def figures(x: np.ndarray) -> dict[float, tuple[float, float, float, float]] | N
     from reproduce_paper import qualitative
 
     pen += sum(0.0 if ok else 1.0 for _, ok, _ in qualitative(eps[0.050], eps[0.075]))
+    rise = min(s_rise(eps[0.050]), s_rise(eps[0.075]))
+    pen += max(0.0, MIN_RISE[0] - rise) / max(MIN_RISE[0], 1e-9) if MIN_RISE[0] > 0 else 0.0
     _CLAIMS[tuple(np.round(x, 12))] = pen
+    _RISE[tuple(np.round(x, 12))] = rise
     return out
 
 
@@ -134,6 +149,87 @@ def objective(x: np.ndarray) -> float:
     return float(e.max() + 0.1 * e.mean() + CLAIM_WEIGHT * claims(x))
 
 
+#: one-at-a-time perturbations of the robustness table and the robust objective: controller
+#: parameters by +-10 %, hand dimensions by +-5 %
+CONTROLLER = ("k_s", "k_w", "back_speed", "approach_distance")
+PERTURB = {p: (0.10 if p in CONTROLLER else 0.05) for p in PARAMS}
+
+
+def perturbed(x: np.ndarray) -> list[tuple[str, float, np.ndarray]]:
+    """Return the one-at-a-time perturbations of ``x``: (parameter, factor, moved x)."""
+    out = []
+    for j, name in enumerate(PARAMS):
+        for sign in (-1.0, 1.0):
+            y = x.copy()
+            f = 1.0 + sign * PERTURB[name]
+            y[j] *= f
+            out.append((name, f, y))
+    return out
+
+
+def robust_objective(x: np.ndarray) -> float:
+    """Worst case of :func:`objective` over ``x`` and its one-at-a-time perturbations."""
+    return max(objective(x), *(objective(y) for _, _, y in perturbed(x)))
+
+
+def _search(job: tuple[int, int, int, bool]) -> tuple[int, float, list[float], int]:
+    """One start: differential evolution with ``seed`` (run in a worker process)."""
+    seed, popsize, maxiter, robust = job
+    res = differential_evolution(
+        robust_objective if robust else objective,
+        BOUNDS,
+        seed=seed,
+        popsize=popsize,
+        maxiter=maxiter,
+        tol=1e-3,
+        polish=False,
+        workers=1,
+        updating="deferred",
+        init="sobol",
+    )
+    return seed, float(res.fun), [float(v) for v in res.x], int(res.nfev)
+
+
+def _polish(job: tuple[list[float], int, bool]) -> tuple[float, list[float]]:
+    """Nelder-Mead from ``x0`` in the unit box (run in a worker process)."""
+    x0, maxfev, robust = job
+    f = robust_objective if robust else objective
+    scale = np.array([b[1] - b[0] for b in BOUNDS])
+    lo = np.array([b[0] for b in BOUNDS])
+    x0a = np.array(x0)
+    nm = minimize(
+        lambda z: f(lo + z * scale),
+        (x0a - lo) / scale,
+        method="Nelder-Mead",
+        options={"maxfev": maxfev, "xatol": 1e-3, "fatol": 1e-4},
+    )
+    x = lo + nm.x * scale
+    fx = f(x)
+    return (fx, [float(v) for v in x]) if fx < f(x0a) else (f(x0a), list(x0))
+
+
+def _set_min_rise(value: float) -> None:
+    MIN_RISE[0] = value
+
+
+def _pool_map(fn: Any, jobs: list[Any], workers: int, min_rise: float, desc: str) -> list[Any]:
+    """Map ``fn`` over ``jobs`` on a process pool (in order), with a progress bar."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tqdm import tqdm
+
+    with ProcessPoolExecutor(max_workers=workers, initializer=_set_min_rise, initargs=(min_rise,)) as ex:
+        return list(tqdm(ex.map(fn, jobs), total=len(jobs), desc=desc, file=sys.stderr))
+
+
+def robustness(x: np.ndarray) -> dict[str, tuple[float, float]]:
+    """Worst error over the eight figures with each parameter moved by -/+ its perturbation."""
+    out: dict[str, list[float]] = {}
+    for name, _, y in perturbed(x):
+        out.setdefault(name, []).append(float(errors(figures(y)).max()))
+    return {k: (v[0], v[1]) for k, v in out.items()}
+
+
 def main(argv: list[str] | None = None) -> int:
     return guarded(_main, argv, "calibrate.py")
 
@@ -142,48 +238,57 @@ def _main(argv: list[str] | None = None) -> int:
     ap = OneLineParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small search budget")
     ap.add_argument("--out", default=str(ROOT / "sim2d" / "data" / "default_scenario.toml"))
-    ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--seed", type=int, default=7, help="first seed; start k uses seed + k")
+    ap.add_argument("--starts", type=int, default=5, help="independent differential-evolution starts")
+    ap.add_argument("--workers", type=int, default=2, help="processes")
+    ap.add_argument("--polish", type=int, default=2, help="best starts polished by Nelder-Mead")
+    ap.add_argument(
+        "--robust",
+        action="store_true",
+        help="minimise the worst case over one-at-a-time perturbations (controller +-10 %%, geometry +-5 %%), "
+        "polishing the best nominal fits",
+    )
+    ap.add_argument("--min-rise", type=float, default=0.0, help="required early rise of S1 (fraction of its swing)")
     args = ap.parse_args(argv)
     try:
         check_output_file("--out", args.out, (".toml",))
-        if args.seed < 0:
-            raise ValueError(f"--seed {args.seed}: must be an integer >= 0")
+        for name, v, lo in (("--seed", args.seed, 0), ("--starts", args.starts, 1), ("--workers", args.workers, 1)):
+            if v < lo:
+                raise ValueError(f"{name} {v}: must be an integer >= {lo}")
+        if not 0 <= args.polish <= args.starts:
+            raise ValueError(f"--polish {args.polish}: must be in [0, --starts]")
+        if not 0.0 <= args.min_rise < 1.0:
+            raise ValueError(f"--min-rise {args.min_rise}: must be in [0, 1)")
     except (SimError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    _set_min_rise(args.min_rise)
     t0 = time.time()
-    res = differential_evolution(
-        objective,
-        BOUNDS,
-        seed=args.seed,
-        popsize=6 if args.quick else 20,
-        maxiter=4 if args.quick else 14,
-        tol=1e-3,
-        polish=False,
-        workers=2,
-        updating="deferred",
-        init="sobol",
+    popsize, maxiter = (6, 4) if args.quick else (20, 14)
+    maxfev = 20 if args.quick else 400
+    seeds = [args.seed + k for k in range(args.starts)]
+    starts = _pool_map(_search, [(sd, popsize, maxiter, False) for sd in seeds], args.workers, args.min_rise, "starts")
+    starts.sort(key=lambda r: (r[1], r[0]))
+    polished = _pool_map(
+        _polish, [(r[2], maxfev, args.robust) for r in starts[: args.polish]], args.workers, args.min_rise, "polish"
     )
-    print(
-        f"differential evolution: objective {res.fun:.4f} after {res.nfev} evaluations ({time.time() - t0:.0f} s)",
-        file=sys.stderr,
-    )
-    scale = np.array([b[1] - b[0] for b in BOUNDS])
-    lo = np.array([b[0] for b in BOUNDS])
-    nm = minimize(
-        lambda z: objective(lo + z * scale),
-        (res.x - lo) / scale,
-        method="Nelder-Mead",
-        options={"maxfev": 20 if args.quick else 400, "xatol": 1e-3, "fatol": 1e-4},
-    )
-    x = lo + nm.x * scale if nm.fun < res.fun else res.x
-    best = min(nm.fun, res.fun)
+    cands = [(f, x) for f, x in polished] or [(r[1], r[2]) for r in starts[:1]]
+    best, xl = min(cands, key=lambda c: c[0])
+    x = np.array(xl)
+    elapsed = time.time() - t0
     fig = figures(x)
     e = errors(fig)
+    rise = _RISE.get(tuple(np.round(x, 12)), float("nan"))
     print(
-        f"calibrated ({time.time() - t0:.0f} s): objective {best:.4f}, worst error {100 * e.max():.1f} %, "
-        f"claim penalty {claims(x):.3f}"
+        f"calibrated ({elapsed:.0f} s, {len(seeds)} starts): objective {best:.4f}, worst error {100 * e.max():.1f} %, "
+        f"claim penalty {claims(x):.3f}, S1 rise {100 * rise:.1f} %"
     )
+    print("\n| start (seed) | objective | worst error | evaluations |")
+    print("|---:|---:|---:|---:|")
+    for sd, f, xs, nfev in sorted(starts, key=lambda r: r[0]):
+        print(f"| {sd} | {f:.4f} | {100 * errors(figures(np.array(xs))).max():.1f} % | {nfev} |")
+    objs = [r[1] for r in starts]
+    print(f"\nspread over {len(starts)} starts: objective {min(objs):.4f} to {max(objs):.4f} before the polish")
     for name, v in zip(PARAMS, x):
         print(f"  {name:18s} = {v:.6g}")
     print("\n| figure | paper 50 mm | model 50 mm | error | paper 75 mm | model 75 mm | error |")
@@ -195,28 +300,37 @@ def _main(argv: list[str] | None = None) -> int:
         print(
             f"| {n} | {a:.3f} | {fa:.3f} | {100 * (fa - a) / a:+.1f} % | {b:.3f} | {fb:.3f} | {100 * (fb - b) / b:+.1f} % |"
         )
-    print("\nrobustness: worst error with one parameter moved by -10 % / +10 %")
-    robust = {}
-    for j, name in enumerate(PARAMS):
-        worst = []
-        for f in (0.9, 1.1):
-            y = x.copy()
-            y[j] *= f
-            worst.append(float(errors(figures(y)).max()))
-        robust[name] = worst
-        cells = ["geometry cannot hold both cylinders" if w >= 10.0 else f"{100 * w:.1f} %" for w in worst]
-        print(f"  {name:18s}: {cells[0]} / {cells[1]}")
+    print("\nrobustness: worst error with one parameter moved (controller +-10 %, geometry +-5 %)")
+    robust = robustness(x)
+    for name in PARAMS:
+        cells = ["cannot hold both cylinders" if w >= 10.0 else f"{100 * w:.1f} %" for w in robust[name]]
+        print(f"  {name:18s} ({100 * PERTURB[name]:.0f} %): {cells[0]} / {cells[1]}")
     sc = scenario(x, 0.050, warmup=WARMUP, duration=30.0)
     import tomli_w
 
     data = sc.to_dict()
     data["calibration"] = {
-        "objective": "max relative error of the 8 docs/paper_readings.md §6 figures + 0.1 * mean, both diameters",
+        "objective": (
+            ("worst case over one-at-a-time perturbations of " if args.robust else "")
+            + "max relative error of the 8 docs/paper_readings.md §6 figures + 0.1 * mean, both diameters, "
+            f"+ {CLAIM_WEIGHT} per failed qualitative claim"
+            + (f", S1 rise >= {args.min_rise}" if args.min_rise > 0 else "")
+        ),
         "value": best,
         "worst_error": float(e.max()),
+        "s1_rise": rise,
+        "seeds": seeds,
+        "budget": {
+            "popsize": popsize,
+            "maxiter": maxiter,
+            "polished_starts": args.polish,
+            "nelder_mead_maxfev": maxfev,
+        },
+        "start_objectives": [r[1] for r in sorted(starts, key=lambda r: r[0])],
         "parameters": list(PARAMS),
-        "robust_minus10": [robust[p][0] for p in PARAMS],
-        "robust_plus10": [robust[p][1] for p in PARAMS],
+        "perturbation": [PERTURB[p] for p in PARAMS],
+        "robust_minus": [robust[p][0] for p in PARAMS],
+        "robust_plus": [robust[p][1] for p in PARAMS],
         "warmup_s": WARMUP,
         "measured_s": DURATION,
     }

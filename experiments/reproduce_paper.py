@@ -35,6 +35,35 @@ ROOT = Path(__file__).resolve().parent
 PAPER = {f.label: (f.at_50mm, f.at_75mm, f.metric) for f in FIGURES}  # docs/paper_readings.md §6
 
 
+def _rotations(ep) -> list[tuple[int, int]]:
+    """Return the holding stretches ``(start, end)`` of finger 1 wholly inside the recording (>= 10 ticks)."""
+    hold = ep.contact[:, 0]
+    out = []
+    edges = np.flatnonzero(np.diff(hold.astype(int)))
+    starts = edges[::2] + 1 if hold[0] == 0 else np.r_[0, edges[1::2] + 1]
+    for s in starts:
+        if s == 0 or not (~hold[s:]).any():
+            continue  # a rotation cut by the start or the end of the recording
+        e = s + int(np.argmax(~hold[s:]))
+        if e - s >= 10:
+            out.append((int(s), int(e)))
+    return out
+
+
+def s_rise(ep) -> float:
+    """Smallest early rise of S1 over the rotations: ``(max S1 - S1 at contact) / swing of S1 while holding``.
+
+    0 when S1 never rises above its value at contact; 1 when it starts at its minimum. NaN
+    without a complete rotation.
+    """
+    fr = []
+    for s, e in _rotations(ep):
+        seg = ep.S[s:e, 0]
+        swing = float(seg.max() - seg.min())
+        fr.append(float(seg.max() - seg[0]) / swing if swing > 0 else 0.0)
+    return min(fr) if fr else float("nan")
+
+
 def qualitative(ep50, ep75) -> list[tuple[str, bool, str]]:
     """Check the paper's qualitative claims on the episodes."""
     out = []
@@ -64,14 +93,7 @@ def qualitative(ep50, ep75) -> list[tuple[str, bool, str]]:
         # S rises early in the rotation and falls as joint 1 nears its limit: inside each
         # holding stretch of finger 1, S1 peaks strictly inside the stretch
         rises = falls = n = 0
-        edges = np.flatnonzero(np.diff(hold.astype(int)))
-        starts = edges[::2] + 1 if hold[0] == 0 else np.r_[0, edges[1::2] + 1]
-        for s in starts:
-            if s == 0 or not (~hold[s:]).any():
-                continue  # a rotation cut by the start or the end of the recording
-            e = s + int(np.argmax(~hold[s:]))
-            if e - s < 10:
-                continue
+        for s, e in _rotations(ep):
             seg = ep.S[s:e, 0]
             k = int(np.argmax(seg))
             n += 1
@@ -81,7 +103,8 @@ def qualitative(ep50, ep75) -> list[tuple[str, bool, str]]:
             (
                 f"{name}: S1 rises early in the rotation (D/F) and falls near the limit (E/G)",
                 n > 0 and rises == n and falls == n,
-                f"{rises}/{n} rotations rise, {falls}/{n} fall",
+                f"{rises}/{n} rotations rise (by at least {100 * s_rise(ep):.1f} % of S1's swing while holding), "
+                f"{falls}/{n} fall",
             )
         )
         out.append(

@@ -107,3 +107,25 @@ def test_reproduce_paper_quick(tmp_path):
     assert all(ln.count("%") == 2 for ln in rows)
     assert (tmp_path / "fig9_analog.png").stat().st_size > 20000
     assert (tmp_path / "fig5b_analog.png").stat().st_size > 10000
+
+
+def test_calibration_multistart_is_reproducible(tmp_path):
+    """Same seeds and budget -> the same scenario file, bit for bit, on 1 or 2 worker processes."""
+    import tomllib
+
+    script = EXP / "calibrate.py"
+    texts = []
+    for workers, name in ((2, "a.toml"), (1, "b.toml")):
+        out = tmp_path / name
+        r = subprocess.run(
+            [sys.executable, str(script), "--quick", "--starts", "2", "--polish", "1", "--workers", str(workers),
+             "--out", str(out)],
+            capture_output=True, text=True, timeout=600,
+        )  # fmt: skip
+        assert r.returncode == 0, r.stderr[-2000:]
+        assert "spread over 2 starts" in r.stdout
+        texts.append(out.read_bytes())
+    assert texts[0] == texts[1]
+    cal = tomllib.loads(texts[0].decode())["calibration"]
+    assert cal["seeds"] == [7, 8] and len(cal["start_objectives"]) == 2
+    assert len(cal["robust_minus"]) == len(cal["parameters"]) == len(cal["perturbation"])

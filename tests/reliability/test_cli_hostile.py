@@ -128,7 +128,12 @@ CALIBRATE = [
     ["--out", "afile/x.toml"],
     ["--seed", "-1", "--out", "x.toml"],
     ["--seed", "1.5", "--out", "x.toml"],
+    ["--starts", "0", "--out", "x.toml"],
+    ["--polish", "9", "--starts", "2", "--out", "x.toml"],
+    ["--min-rise", "1.5", "--out", "x.toml"],
+    ["--workers", "0", "--out", "x.toml"],
 ]
+SENSITIVITY = [["--steps", "4"], ["--out", "afile"], ["--steps", "x"]]
 REPRODUCE = [
     ["--plants", "pymunk", "--out", "o"],
     ["--plants", "steam", "--out", "o"],
@@ -143,6 +148,7 @@ CASES = (
     + [("cpg", [PY, "-m", "cpg", *a]) for a in CPG]
     + [("sweep", [PY, str(EXP / "sweep.py"), *a, "--no-progress"]) for a in SWEEP]
     + [("calibrate", [PY, str(EXP / "calibrate.py"), *a]) for a in CALIBRATE]
+    + [("sensitivity", [PY, str(EXP / "sensitivity.py"), *a]) for a in SENSITIVITY]
     + [("reproduce", [PY, str(EXP / "reproduce_paper.py"), *a]) for a in REPRODUCE]
 )
 
