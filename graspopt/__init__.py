@@ -27,6 +27,7 @@ from .errors import (
     ShapeError,
     StructureMismatchError,
 )
+from .force_jacobian import ForceJacobian, force_jacobian
 from .io import dumps_problem, load_problem, loads_problem, save_problem
 from .metrics import (
     EpsilonResult,
@@ -93,6 +94,8 @@ __all__ = [
     "BatchResult",
     "GraspBatch",
     "Sensitivities",
+    "ForceJacobian",
+    "force_jacobian",
     "sensitivities",
 ]
 

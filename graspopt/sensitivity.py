@@ -18,12 +18,13 @@ condition together with a unique optimum.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .errors import ParameterError
+from .force_jacobian import ForceJacobian, _frame_derivatives, force_jacobian
 from .problem import ObjectiveKind
 from .solution import Solution
 
@@ -72,28 +73,22 @@ class Sensitivities:
     torsion_weight: float
     normal_budget: float
     strict: bool
+    solution: Solution | None = field(default=None, repr=False, compare=False)
+
+    def force_jacobian(self, name: str) -> ForceJacobian:
+        """Return d(optimal world-frame forces) / d(one parameter group) (see :mod:`graspopt.force_jacobian`).
+
+        ``name`` is one of ``positions``, ``normals``, ``mu``, ``mu_t``, ``f_min``, ``f_max``,
+        ``f_ext``, ``r_ext``, ``m_ext``. The result says whether the derivative exists (a unique,
+        strictly complementary optimum, as ``min_squared`` usually has) and is NaN where not.
+        """
+        if self.solution is None:
+            raise ParameterError("solution", None, "Sensitivities made by graspopt.sensitivities(solution)")
+        return force_jacobian(self.solution, name)
 
 
 def _skew(v: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def _frame_derivatives(n: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``d R / d n_j`` (3, 3, 3) of the frame ``R = [n, t1, t2]`` built by :func:`graspopt.tangent_basis`."""
-    a = np.zeros(3)
-    a[int(np.argmin(np.abs(n)))] = 1.0  # the axis tangent_basis uses, locally constant
-    c = np.cross(n, a)
-    cn = float(np.sqrt(c @ c))
-    t1 = c / cn
-    out = np.empty((3, 3, 3))
-    for j in range(3):
-        d = np.zeros(3)
-        d[j] = 1.0
-        dc = np.cross(d, a)
-        dt1 = (dc - t1 * (t1 @ dc)) / cn
-        dt2 = np.cross(d, t1) + np.cross(n, dt1)
-        out[j] = np.column_stack([d, dt1, dt2])
-    return out
 
 
 def sensitivities(solution: Solution) -> Sensitivities:
@@ -178,7 +173,7 @@ def sensitivities(solution: Solution) -> Sensitivities:
             strict &= bool(np.linalg.norm(s[r : r + dim]) + np.linalg.norm(z[r : r + dim]) > 1e-7)
         r += dim
     return Sensitivities(
-        float(solution.objective), pos, nrm, dmu, dmut, fmin, fmax, d_fext, d_rext, d_mext, tw, budget, strict
+        float(solution.objective), pos, nrm, dmu, dmut, fmin, fmax, d_fext, d_rext, d_mext, tw, budget, strict, solution
     )
 
 
