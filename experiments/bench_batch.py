@@ -62,6 +62,7 @@ def main() -> None:
         "solve_many (GraspProblem list -> Solutions)": best(lambda: go.solve_many(probs, backend="native")),
     }
     t_cl = best(lambda: [clar.solve(p) for p in probs[:n_cl]]) / n_cl
+    t_grad = best(lambda: first.sensitivities())
     print(f"# Batched grasp force optimisation ({date.today()}, {os.cpu_count()} cores, one used), B = {B}\n")
     print("| path | solves/s | us per solve | vs reused clarabel |")
     print("|---|---:|---:|---:|")
@@ -69,6 +70,12 @@ def main() -> None:
         per = sec / B
         print(f"| {name} | {1 / per:,.0f} | {1e6 * per:.1f} | {t_cl / per:.1f}x |")
     print(f"| clarabel reused, one by one | {1 / t_cl:,.0f} | {1e6 * t_cl:.1f} | 1.0x |")
+    t_solve = t["GraspBatch.solve (arrays -> forces, margins)"]
+    print(
+        f"\nObjective gradients of the whole batch (`BatchResult.sensitivities()`, envelope theorem on the "
+        f"kernel's answers): {1e3 * t_grad:.1f} ms = {t_grad / t_solve:.2f}x the solve "
+        f"(target <= 0.2x: {'met' if t_grad <= 0.2 * t_solve else 'NOT met'})."
+    )
 
 
 if __name__ == "__main__":

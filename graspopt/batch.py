@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .batch_sensitivity import BatchSensitivities
 from .contact import NORMAL_TOLERANCE, Contact, ContactModel, FreeContact, row_norms, tangent_frames
 from .errors import ParameterError, ShapeError
 from .problem import GraspProblem, Objective, ObjectiveKind, Structure
@@ -272,7 +273,8 @@ class GraspBatch:
         t0 = time.perf_counter()
         solver = NativeSolver(self.problem(0), **options)
         frames = self.frames()
-        res = solver.solve_arrays(*self.conic_arrays(frames))
+        data = self.conic_arrays(frames)
+        res = solver.solve_arrays(*data)
         B, nx = len(self), self.structure.n_vars
         status = np.full(B, _CODE[Status.NUMERICAL_FAILURE], np.int8)
         x = np.full((B, nx), np.nan)
@@ -295,8 +297,22 @@ class GraspBatch:
         raw = [STATUS_NAMES[c] for c in res.status.tolist()]
         for row, sol in special.items():
             raw[row] = sol.raw_status
+        # the conic primal-dual pair of the optimal rows (what the batched gradients read)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            tau_all = np.where(solved, res.tau, np.nan)[:, None]
+            conic = (res.x / tau_all, res.z / tau_all)
         return BatchResult(
-            self, frames, status, x, res.iterations.copy(), raw, special, certs, time.perf_counter() - t0
+            self,
+            frames,
+            status,
+            x,
+            res.iterations.copy(),
+            raw,
+            special,
+            certs,
+            time.perf_counter() - t0,
+            conic,
+            (data[0], data[1]),
         )
 
     def _clear_certificates(
@@ -376,6 +392,16 @@ class BatchResult:
     _special: dict[int, Solution] = field(repr=False)
     _certificates: dict[int, tuple[NDArray[np.float64], float]] = field(repr=False)
     seconds: float
+    #: conic primal-dual pair ``(x (B, n), z (B, m))`` of the kernel's answers (NaN unless solved)
+    conic: tuple[NDArray[np.float64], NDArray[np.float64]] = field(repr=False, default=(np.zeros((0, 0)),) * 2)
+    #: the conic data ``(A values (B, nnz), b (B, m))`` the kernel solved
+    conic_data: tuple[NDArray[np.float64], NDArray[np.float64]] = field(repr=False, default=(np.zeros((0, 0)),) * 2)
+
+    def sensitivities(self) -> BatchSensitivities:
+        """Return the gradients of every row's optimal value, as arrays (see :mod:`graspopt.batch_sensitivity`)."""
+        from .batch_sensitivity import batch_sensitivities
+
+        return batch_sensitivities(self)
 
     @property
     def ok(self) -> NDArray[np.bool_]:
