@@ -1,8 +1,13 @@
-"""Command line: ``graspopt solve FILE [--backend NAME] [--json]`` and ``graspopt backends``.
+"""Command line: ``graspopt solve``, ``graspopt backends`` and ``graspopt synthesize``.
+
+``graspopt solve FILE [--backend NAME] [--json]``; ``graspopt synthesize --object
+cylinder:d=0.075,h=0.1 --contacts 4 --load fz=-1,mz=0.002 --out grasp.json`` (the file is a
+problem ``graspopt solve`` reads).
 
 Exit codes: 0 optimal, 1 solved but not optimal (infeasible, unbounded, numerical failure; the
-status is printed), 2 bad input (malformed file, unknown backend, missing extra; one line on
-stderr naming the file and what is wrong), 3 internal error. Nothing is written to disk.
+status is printed), 2 bad input (malformed file, unknown backend, missing extra, a bad object
+spec or a load no placement holds; one line on stderr naming the field), 3 internal error.
+``solve`` writes nothing; ``synthesize`` writes only its ``--out`` problem file, after all checks.
 ``--json`` prints strict JSON (``null`` where a number is not finite).
 """
 
@@ -15,13 +20,14 @@ import os
 import sys
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
 
 from .backends import BACKENDS, available_backends, solve
-from .errors import GraspOptError
-from .io import load_problem
+from .errors import GraspOptError, ParameterError
+from .io import load_problem, save_problem
 from .solution import Solution
 
 
@@ -129,7 +135,20 @@ def _main(argv: Sequence[str] | None) -> int:
     ps.add_argument("--backend", default="auto", help=f"one of {[b.name for b in BACKENDS]} or auto")
     ps.add_argument("--json", action="store_true", help="print the result as JSON")
     sub.add_parser("backends", help="list the backends and whether they are installed")
+    sy = sub.add_parser("synthesize", help="place contacts on an object to maximise the friction margin")
+    sy.add_argument("--object", required=True, help="cylinder:d=D,h=H or sphere:d=D [m]")
+    sy.add_argument("--contacts", type=int, default=4, help="number of contacts (2-12)")
+    sy.add_argument("--load", default="", help="fx=..,fy=..,fz=.. [N], mx=..,my=..,mz=.. [N m]")
+    sy.add_argument("--mu", type=float, default=0.5)
+    sy.add_argument("--model", default="soft_elliptic", choices=("point", "soft_linear", "soft_elliptic"))
+    sy.add_argument("--mu-t", type=float, default=0.002, help="torsional friction [m]")
+    sy.add_argument("--budget", type=float, default=10.0, help="largest total normal force [N]")
+    sy.add_argument("--starts", type=int, default=8)
+    sy.add_argument("--seed", type=int, default=0)
+    sy.add_argument("--out", required=True, help="problem file to write (.json or .toml), read by `graspopt solve`")
     args = ap.parse_args(argv)
+    if args.cmd == "synthesize":
+        return _synthesize(args)
     if args.cmd == "backends":
         have = set(available_backends())
         for b in BACKENDS:
@@ -150,6 +169,62 @@ def _main(argv: Sequence[str] | None) -> int:
         print(sol.summary())
         print(f"wall time: {1e3 * wall:.1f} ms (set-up and solve; the solve alone {1e3 * sol.solve_time:.1f} ms)")
     return 0 if sol.ok else 1
+
+
+def _parse_load(spec: str) -> dict[str, list[float]]:
+    """``fx=0,fz=-1,mz=0.002`` -> ``{"f_ext": [...], "m_ext": [...]}`` (missing components 0)."""
+    f, m = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    for part in filter(None, spec.split(",")):
+        key, eq, val = part.partition("=")
+        key = key.strip()
+        if not eq or len(key) != 2 or key[0] not in "fm" or key[1] not in "xyz":
+            raise ParameterError("--load", spec, "comma list of fx, fy, fz [N], mx, my, mz [N m] as key=value")
+        try:
+            v = float(val)
+        except ValueError:
+            raise ParameterError("--load", spec, f"a number for {key}") from None
+        if not math.isfinite(v) or abs(v) > 1e6:
+            raise ParameterError("--load", spec, f"a finite number of at most 1e6 for {key}")
+        (f if key[0] == "f" else m)["xyz".index(key[1])] = v
+    return {"f_ext": f, "m_ext": m}
+
+
+def _synthesize(args: argparse.Namespace) -> int:
+    from .surfaces import parse_surface
+    from .synthesis import synthesize
+
+    try:
+        out = Path(args.out)
+        if out.suffix not in (".json", ".toml"):
+            raise ParameterError("--out", args.out, "a .json or .toml file")
+        if not out.parent.is_dir():
+            raise ParameterError("--out", args.out, "a file in an existing folder")
+        if out.is_dir():
+            raise ParameterError("--out", args.out, "a file, not a folder")
+        surface = parse_surface(args.object)
+        load = _parse_load(args.load)
+        if not 1 <= args.starts <= 1000:
+            raise ParameterError("--starts", args.starts, "an integer in [1, 1000]")
+        if args.seed < 0:
+            raise ParameterError("--seed", args.seed, "an integer >= 0")
+        res = synthesize(
+            surface,
+            args.contacts,
+            load,
+            {"mu": args.mu, "model": args.model, "mu_t": args.mu_t},
+            budget=args.budget,
+            starts=args.starts,
+            seed=args.seed,
+        )
+    except GraspOptError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    save_problem(res.problem, out)
+    print(f"{surface.describe()}, {args.contacts} contacts: smallest friction margin {res.margin:.4f} N")
+    for i, (c, u) in enumerate(zip(res.problem.contacts, res.params, strict=True)):
+        print(f"  contact {i + 1}: position {np.round(c.position, 5).tolist()} m, parameters {np.round(u, 4).tolist()}")
+    print(f"{res.evaluations} problems solved in {res.seconds:.2f} s; wrote {out}")
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,0 +1,253 @@
+"""Grasp synthesis: contact locations on a surface that maximise the friction margin for a load.
+
+The value optimised is the optimal value of the exact-cone problem ``max_margin`` (the smallest
+friction margin ``f_n - f_required`` [N] over the contacts, with ``sum f_n <= budget``) for the
+contacts placed at surface parameters ``u`` (2 per contact, :mod:`graspopt.surfaces`). Its
+gradient comes without a further solve from :func:`graspopt.sensitivities` (envelope theorem),
+carried to ``u`` through the surface's ``dp/du`` and ``dn/du``. scipy's L-BFGS-B climbs it
+from ``starts`` random feasible placements (seeded); the best is returned.
+
+A placement where the load cannot be held (the problem is infeasible, no margin) scores below
+every feasible one, so the line search backs away from it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .contact import Contact
+from .errors import ParameterError
+from .problem import GraspProblem, Objective
+from .solution import Solution
+from .surfaces import Surface
+
+__all__ = ["SynthesisResult", "margin_and_gradient", "random_search", "synthesize"]
+
+F = NDArray[np.float64]
+#: score of a placement that cannot hold the load (feasible margins are >= 0, the score is -margin)
+INFEASIBLE_SCORE = 1.0
+
+
+@dataclass(frozen=True)
+class SynthesisResult:
+    """The best placement found.
+
+    Attributes
+    ----------
+    params : ndarray, shape (k, 2)
+        Surface parameters of the contacts.
+    problem : GraspProblem
+        The grasp at those contacts (objective ``max_margin``).
+    solution : Solution
+        Its optimal forces.
+    margin : float
+        Smallest friction margin [N] (the optimal value).
+    start_margins : list of float
+        Final margin of every start (NaN where no feasible start was found).
+    evaluations : int
+        Problems solved.
+    seconds : float
+        Wall time [s].
+    """
+
+    params: F
+    problem: GraspProblem
+    solution: Solution
+    margin: float
+    start_margins: list[float] = field(default_factory=list)
+    evaluations: int = 0
+    seconds: float = 0.0
+
+
+@dataclass
+class _Setup:
+    surface: Surface
+    k: int
+    contact: dict[str, Any]
+    load: dict[str, F]
+    budget: float
+    solvers: dict[Any, Any] = field(default_factory=dict)
+    count: int = 0
+
+    def problem(self, u: F) -> tuple[GraspProblem, list[tuple[F, F]]]:
+        cs, jac = [], []
+        for i in range(self.k):
+            p, n, dp, dn = self.surface.point(u[2 * i : 2 * i + 2])
+            cs.append(Contact(p, n, **self.contact))
+            jac.append((dp, dn))
+        ld = self.load
+        prob = GraspProblem(
+            tuple(cs),
+            objective=Objective.max_margin(self.budget),
+            f_ext=ld.get("f_ext", np.zeros(3)),
+            r_ext=ld.get("r_ext", np.zeros(3)),
+            m_ext=ld.get("m_ext", np.zeros(3)),
+        )
+        return prob, jac
+
+    def solve(self, prob: GraspProblem) -> Solution:
+        from .backends import make_solver
+
+        solver = self.solvers.get(prob.structure)
+        if solver is None:
+            solver = self.solvers[prob.structure] = make_solver(prob, "clarabel")
+        self.count += 1
+        out: Solution = solver.solve(prob)
+        return out
+
+
+def margin_and_gradient(setup: _Setup, u: F) -> tuple[float, F, Solution]:
+    """Margin [N] at ``u`` (2k,) and its gradient w.r.t. ``u``; NaN margin where infeasible."""
+    from .sensitivity import sensitivities
+
+    prob, jac = setup.problem(u)
+    sol = setup.solve(prob)
+    if not sol.ok:
+        return math.nan, np.zeros_like(u), sol
+    g = sensitivities(sol)
+    grad = np.zeros_like(u)
+    for i, (dp, dn) in enumerate(jac):
+        grad[2 * i : 2 * i + 2] = g.positions[i] @ dp + g.normals[i] @ dn
+    return float(sol.objective), grad, sol
+
+
+def _setup(
+    surface: Surface,
+    n_contacts: int,
+    load: Mapping[str, ArrayLike] | None,
+    contact: dict[str, Any] | None,
+    budget: float,
+) -> _Setup:
+    if not isinstance(surface, Surface):
+        raise ParameterError("surface", type(surface).__name__, "a graspopt.surfaces.Surface")
+    if isinstance(n_contacts, bool) or not isinstance(n_contacts, int) or not 2 <= n_contacts <= 12:
+        raise ParameterError("n_contacts", n_contacts, "an integer in [2, 12]")
+    if not (isinstance(budget, (int, float)) and math.isfinite(budget) and budget > 0):
+        raise ParameterError("budget", budget, "a finite total normal force > 0 [N]")
+    known = {"f_ext", "r_ext", "m_ext"}
+    ld = dict(load or {})
+    for key in ld:
+        if key not in known:
+            raise ParameterError(f"load.{key}", ld[key], "f_ext, r_ext or m_ext (3 numbers each)")
+    ct = {"mu": 0.5, "model": "soft_elliptic", "mu_t": 0.002, **(contact or {})}
+    setup = _Setup(surface, n_contacts, ct, {k: np.asarray(v, dtype=float) for k, v in ld.items()}, float(budget))
+    setup.problem(np.zeros(2 * n_contacts))  # validates the contact and load fields once
+    return setup
+
+
+def _random_u(rng: np.random.Generator, surface: Surface, k: int) -> F:
+    (a0, a1), (b0, b1) = surface.bounds()
+    u = np.empty(2 * k)
+    u[0::2] = rng.uniform(-math.pi, math.pi, k)
+    u[1::2] = rng.uniform(b0, b1, k)
+    return u
+
+
+def synthesize(
+    surface: Surface,
+    n_contacts: int,
+    load: Mapping[str, ArrayLike] | None = None,
+    contact: dict[str, Any] | None = None,
+    budget: float = 10.0,
+    starts: int = 8,
+    seed: int = 0,
+    max_iter: int = 60,
+) -> SynthesisResult:
+    """Place ``n_contacts`` contacts on ``surface`` to maximise the smallest friction margin.
+
+    Parameters
+    ----------
+    surface : Surface
+        Where the contacts go (:mod:`graspopt.surfaces`).
+    n_contacts : int
+        ``k`` in [2, 12].
+    load : dict, optional
+        ``f_ext`` [N], ``r_ext`` [m], ``m_ext`` [N m] (3 numbers each) the grasp must hold.
+    contact : dict, optional
+        Contact fields for every contact: ``mu``, ``model``, ``mu_t``, ``f_min``, ``f_max``
+        (default soft elliptic, mu 0.5, mu_t 2 mm).
+    budget : float
+        Largest total normal force [N] (the margin is measured within it).
+    starts : int
+        Random feasible starting placements (seeded by ``seed``).
+    max_iter : int
+        L-BFGS-B iterations per start.
+    """
+    from scipy.optimize import minimize
+
+    t0 = time.perf_counter()
+    setup = _setup(surface, n_contacts, load, contact, budget)
+    if isinstance(starts, bool) or not isinstance(starts, int) or not 1 <= starts <= 1000:
+        raise ParameterError("starts", starts, "an integer in [1, 1000]")
+    rng = np.random.default_rng(seed)
+    (a0, a1), (b0, b1) = surface.bounds()
+    bounds = [(a0, a1), (b0, b1)] * n_contacts
+
+    def fun(u: F) -> tuple[float, F]:
+        m, g, _ = margin_and_gradient(setup, u)
+        return (INFEASIBLE_SCORE, np.zeros_like(u)) if math.isnan(m) else (-m, -g)
+
+    best: tuple[float, F] | None = None
+    finals: list[float] = []
+    for _ in range(starts):
+        u0 = None
+        for _try in range(50):  # a feasible start
+            cand = _random_u(rng, surface, n_contacts)
+            if not math.isnan(margin_and_gradient(setup, cand)[0]):
+                u0 = cand
+                break
+        if u0 is None:
+            finals.append(math.nan)
+            continue
+        res = minimize(fun, u0, jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": max_iter})
+        m = -float(res.fun) if res.fun < INFEASIBLE_SCORE else math.nan
+        finals.append(m)
+        if not math.isnan(m) and (best is None or m > best[0]):
+            best = (m, np.asarray(res.x, dtype=float))
+    if best is None:
+        raise ParameterError("load", load, "a load some placement of these contacts can hold (none found)")
+    m, u = best
+    prob, _ = setup.problem(u)
+    sol = setup.solve(prob)
+    return SynthesisResult(
+        u.reshape(n_contacts, 2), prob, sol, float(sol.objective), finals, setup.count, time.perf_counter() - t0
+    )
+
+
+def random_search(
+    surface: Surface,
+    n_contacts: int,
+    seconds: float,
+    load: Mapping[str, ArrayLike] | None = None,
+    contact: dict[str, Any] | None = None,
+    budget: float = 10.0,
+    seed: int = 0,
+    max_evaluations: int = 200_000,
+) -> SynthesisResult:
+    """Search at random (the baseline): placements for ``seconds`` of wall time, the best kept (same scoring)."""
+    t0 = time.perf_counter()
+    setup = _setup(surface, n_contacts, load, contact, budget)
+    rng = np.random.default_rng(seed)
+    best: tuple[float, F] | None = None
+    while (time.perf_counter() - t0 < seconds or best is None) and setup.count < max_evaluations:
+        u = _random_u(rng, surface, n_contacts)
+        prob, _ = setup.problem(u)
+        sol = setup.solve(prob)
+        if sol.ok and (best is None or sol.objective > best[0]):
+            best = (float(sol.objective), u)
+        if setup.count >= max_evaluations:
+            break
+    if best is None:
+        raise ParameterError("load", load, "a load some placement of these contacts can hold (none found)")
+    prob, _ = setup.problem(best[1])
+    sol = setup.solve(prob)
+    return SynthesisResult(
+        best[1].reshape(n_contacts, 2), prob, sol, best[0], [best[0]], setup.count, time.perf_counter() - t0
+    )

@@ -1,0 +1,91 @@
+"""Grasp synthesis: surfaces, the margin's gradient, and the search against its baselines."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import graspopt as go
+from graspopt.surfaces import CylinderSurface, SphereSurface, parse_surface
+from graspopt.synthesis import _setup, margin_and_gradient, random_search, synthesize
+
+LOAD = {"f_ext": [0.3, 0.0, -1.0], "m_ext": [0.0, 0.01, 0.003]}
+PAPER = np.array([0, 0, np.pi / 2, 0, np.pi, 0, 1.5 * np.pi, 0])  # the paper's posture, z = 0
+
+
+@settings(max_examples=40, deadline=None)
+@given(a=st.floats(-6, 6), b=st.floats(-0.02, 0.02), sphere=st.booleans())
+def test_surface_points_normals_and_derivatives(a, b, sphere):
+    surf = SphereSurface(0.06) if sphere else CylinderSurface(0.05, 0.06)
+    u = np.array([a, 10 * b if sphere else b])
+    p, n, dp, dn = surf.point(u)
+    assert abs(np.linalg.norm(n) - 1) < 1e-12
+    r = np.linalg.norm(p) if sphere else np.hypot(p[0], p[1])
+    assert r == pytest.approx(0.03 if sphere else 0.025, abs=1e-12)
+    assert n @ p < 0  # inward
+    h = 1e-7
+    for j in range(2):
+        e = np.eye(2)[j] * h
+        pp, nn, _, _ = surf.point(u + e)
+        pm, nm, _, _ = surf.point(u - e)
+        np.testing.assert_allclose((pp - pm) / (2 * h), dp[:, j], atol=1e-6)
+        np.testing.assert_allclose((nn - nm) / (2 * h), dn[:, j], atol=1e-6)
+
+
+def test_margin_gradient_matches_finite_differences():
+    setup = _setup(CylinderSurface(0.05, 0.06), 4, LOAD, None, 5.0)
+    u = PAPER + np.array([0.1, 0.004, -0.2, -0.003, 0.15, 0.002, 0.05, 0.0])
+    m, g, sol = margin_and_gradient(setup, u)
+    assert sol.ok and m > 0
+    fd = np.array(
+        [
+            (margin_and_gradient(setup, u + 1e-6 * e)[0] - margin_and_gradient(setup, u - 1e-6 * e)[0]) / 2e-6
+            for e in np.eye(8)
+        ]
+    )
+    assert np.abs(fd - g).max() <= 2e-3 * (1 + np.abs(g).max())
+
+
+@pytest.mark.parametrize("D", [0.050, 0.075])
+def test_synthesis_beats_the_paper_posture_and_random_restarts(D):
+    cyl = CylinderSurface(D, 0.06)
+    paper = margin_and_gradient(_setup(cyl, 4, LOAD, None, 5.0), PAPER)[0]
+    res = synthesize(cyl, 4, LOAD, budget=5.0, starts=4, seed=0)
+    assert res.solution.ok and res.margin == pytest.approx(res.solution.objective)
+    assert res.margin > paper + 1e-3
+    # the same number of solves spent on random placements does worse
+    rnd = random_search(cyl, 4, 1e9, LOAD, budget=5.0, seed=0, max_evaluations=res.evaluations)
+    assert res.margin > rnd.margin
+    # the synthesised problem is an ordinary problem: another backend agrees on its margin
+    check = go.solve(res.problem, backend="native")
+    assert check.objective == pytest.approx(res.margin, rel=1e-5)
+
+
+def test_bad_requests_are_typed_errors():
+    cyl = CylinderSurface(0.05, 0.06)
+    with pytest.raises(go.ParameterError, match="n_contacts"):
+        synthesize(cyl, 1)
+    with pytest.raises(go.ParameterError, match="load"):
+        synthesize(cyl, 2, {"f_ext": [0, 0, -1e4]}, {"mu": 0.01}, starts=1)
+    with pytest.raises(go.ParameterError, match="object"):
+        parse_surface("cube:a=1")
+    with pytest.raises(go.ParameterError, match="diameter"):
+        parse_surface("sphere:d=-1")
+    with pytest.raises(go.ParameterError, match="object"):
+        parse_surface("cylinder:d=0.05")
+
+
+def test_cli_writes_a_problem_graspopt_solve_reads(tmp_path):
+    out = tmp_path / "grasp.json"
+    cmd = [sys.executable, "-m", "graspopt", "synthesize", "--object", "cylinder:d=0.075,h=0.1", "--contacts", "3",
+           "--load", "fz=-1,mz=0.002", "--starts", "2", "--out", str(out)]  # fmt: skip
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "smallest friction margin" in r.stdout
+    r2 = subprocess.run([sys.executable, "-m", "graspopt", "solve", str(out), "--json"], capture_output=True, text=True)
+    assert r2.returncode == 0, r2.stderr
+    assert json.loads(r2.stdout)["status"] == "optimal"
