@@ -242,6 +242,7 @@ def _main(argv: list[str] | None = None) -> int:
     ap.add_argument("--starts", type=int, default=5, help="independent differential-evolution starts")
     ap.add_argument("--workers", type=int, default=2, help="processes")
     ap.add_argument("--polish", type=int, default=2, help="best starts polished by Nelder-Mead")
+    ap.add_argument("--polish-evals", type=int, default=400, help="Nelder-Mead evaluations per polished start")
     ap.add_argument(
         "--robust",
         action="store_true",
@@ -249,28 +250,44 @@ def _main(argv: list[str] | None = None) -> int:
         "polishing the best nominal fits",
     )
     ap.add_argument("--min-rise", type=float, default=0.0, help="required early rise of S1 (fraction of its swing)")
+    ap.add_argument(
+        "--from",
+        dest="start_from",
+        default=None,
+        help="scenario TOML to polish from instead of the differential-evolution starts (e.g. for --robust)",
+    )
     args = ap.parse_args(argv)
     try:
         check_output_file("--out", args.out, (".toml",))
         for name, v, lo in (("--seed", args.seed, 0), ("--starts", args.starts, 1), ("--workers", args.workers, 1)):
             if v < lo:
                 raise ValueError(f"{name} {v}: must be an integer >= {lo}")
+        if not 1 <= args.polish_evals <= 100_000:
+            raise ValueError(f"--polish-evals {args.polish_evals}: must be in [1, 100000]")
         if not 0 <= args.polish <= args.starts:
             raise ValueError(f"--polish {args.polish}: must be in [0, --starts]")
         if not 0.0 <= args.min_rise < 1.0:
             raise ValueError(f"--min-rise {args.min_rise}: must be in [0, 1)")
+        x_from = None
+        if args.start_from is not None:
+            base = Scenario.from_toml(args.start_from)
+            x_from = [
+                base.k_s, base.k_w, base.back_speed, base.approach_distance,
+                base.hand.base_radius, base.hand.base_height, base.hand.l2, base.hand.l3,
+            ]  # fmt: skip
     except (SimError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     _set_min_rise(args.min_rise)
     t0 = time.time()
     popsize, maxiter = (6, 4) if args.quick else (20, 14)
-    maxfev = 20 if args.quick else 400
+    maxfev = 20 if args.quick else args.polish_evals
     seeds = [args.seed + k for k in range(args.starts)]
     starts = _pool_map(_search, [(sd, popsize, maxiter, False) for sd in seeds], args.workers, args.min_rise, "starts")
     starts.sort(key=lambda r: (r[1], r[0]))
+    n_polish = args.polish if x_from is None else 1
     polished = _pool_map(
-        _polish, [(r[2], maxfev, args.robust) for r in starts[: args.polish]], args.workers, args.min_rise, "polish"
+        _polish, [(r[2], maxfev, args.robust) for r in starts[:n_polish]], args.workers, args.min_rise, "polish"
     )
     cands = [(f, x) for f, x in polished] or [(r[1], r[2]) for r in starts[:1]]
     best, xl = min(cands, key=lambda c: c[0])
@@ -279,9 +296,13 @@ def _main(argv: list[str] | None = None) -> int:
     fig = figures(x)
     e = errors(fig)
     rise = _RISE.get(tuple(np.round(x, 12)), float("nan"))
+    robust_now = robustness(x)
+    worst_pert = max(max(v) for v in robust_now.values())
+    worst_ctrl = max(max(robust_now[p]) for p in CONTROLLER)
     print(
-        f"calibrated ({elapsed:.0f} s, {len(seeds)} starts): objective {best:.4f}, worst error {100 * e.max():.1f} %, "
-        f"claim penalty {claims(x):.3f}, S1 rise {100 * rise:.1f} %"
+        f"calibrated ({elapsed:.0f} s, {len(starts)} starts): objective {best:.4f}, worst error {100 * e.max():.1f} %, "
+        f"claim penalty {claims(x):.3f}, S1 rise {100 * rise:.1f} %; perturbed worst {100 * worst_pert:.1f} % "
+        f"(controller +-10 %: {100 * worst_ctrl:.1f} %)"
     )
     print("\n| start (seed) | objective | worst error | evaluations |")
     print("|---:|---:|---:|---:|")
@@ -301,7 +322,7 @@ def _main(argv: list[str] | None = None) -> int:
             f"| {n} | {a:.3f} | {fa:.3f} | {100 * (fa - a) / a:+.1f} % | {b:.3f} | {fb:.3f} | {100 * (fb - b) / b:+.1f} % |"
         )
     print("\nrobustness: worst error with one parameter moved (controller +-10 %, geometry +-5 %)")
-    robust = robustness(x)
+    robust = robust_now
     for name in PARAMS:
         cells = ["cannot hold both cylinders" if w >= 10.0 else f"{100 * w:.1f} %" for w in robust[name]]
         print(f"  {name:18s} ({100 * PERTURB[name]:.0f} %): {cells[0]} / {cells[1]}")
@@ -320,6 +341,7 @@ def _main(argv: list[str] | None = None) -> int:
         "worst_error": float(e.max()),
         "s1_rise": rise,
         "seeds": seeds,
+        "polished_from": str(args.start_from) if args.start_from else "",
         "budget": {
             "popsize": popsize,
             "maxiter": maxiter,
