@@ -12,9 +12,10 @@ Side by side in one run (one core):
 2. Synthesis (:func:`graspopt.synthesis.synthesize`, gradients from the exact cones) against
    random restarts given the same wall time, and against the paper's grasp posture (four
    fingers at 0, 90, 180, 270 degrees in the grasp plane), for the paper's 50 mm and 75 mm
-   cylinders under a load with a lateral force and moments; whether the calibrated hand of the
-   sandbox reaches the synthesised contacts (closed-form IK within the joint limits, each
-   contact given to the finger whose base is nearest in angle).
+   cylinders under a load with a lateral force and moments, with contact ``i`` constrained to
+   be reachable by finger ``i`` of the sandbox's calibrated hand (closed-form IK within the
+   joint limits); the table re-checks reachability independently (each contact given to the
+   finger whose base is nearest in angle).
 3. ``synthesis.png``: the synthesised grasps in 3-D with their friction cones and forces.
 
 Usage: ``python experiments/bench_synthesis.py [--out experiments/results] [--problems 200]``
@@ -35,6 +36,7 @@ import numpy as np
 import graspopt as go
 from graspopt.surfaces import CylinderSurface
 from graspopt.synthesis import _setup, margin_and_gradient, random_search, synthesize
+from sim2d import default_scenario
 
 ROOT = Path(__file__).resolve().parent
 LOAD = {"f_ext": [0.3, 0.0, -1.0], "m_ext": [0.0, 0.01, 0.003]}
@@ -143,8 +145,8 @@ def synthesis_section(seed: int) -> tuple[list[str], dict[float, go.Solution]]:
         f"Synthesis on the paper's cylinders (height 60 mm), load f = {LOAD['f_ext']} N, m = {LOAD['m_ext']} N m, "
         f"total normal force <= {BUDGET} N, 4 soft-elliptic contacts (mu 0.5):",
         "",
-        "| cylinder | paper posture margin [N] | synthesis margin [N] (time) | random restarts, same time | "
-        "synthesis solves | random solves | synthesised contacts reachable by the hand |",
+        "| cylinder | paper posture margin [N] | synthesis margin [N] (time), reachable | random restarts, same time "
+        "(unconstrained) | synthesis solves | random solves | reachable (independent check) |",
         "|---|---:|---:|---:|---:|---:|---|",
     ]
     sols = {}
@@ -152,7 +154,7 @@ def synthesis_section(seed: int) -> tuple[list[str], dict[float, go.Solution]]:
         cyl = CylinderSurface(D, 0.06)
         paper = margin_and_gradient(_setup(cyl, 4, LOAD, None, BUDGET), PAPER)[0]
         t0 = time.perf_counter()
-        res = synthesize(cyl, 4, LOAD, budget=BUDGET, starts=6, seed=seed)
+        res = synthesize(cyl, 4, LOAD, budget=BUDGET, starts=6, seed=seed, hand=default_scenario().hand)
         el = time.perf_counter() - t0
         rnd = random_search(cyl, 4, el, LOAD, budget=BUDGET, seed=seed)
         sols[D] = res.solution

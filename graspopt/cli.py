@@ -145,6 +145,12 @@ def _main(argv: Sequence[str] | None) -> int:
     sy.add_argument("--budget", type=float, default=10.0, help="largest total normal force [N]")
     sy.add_argument("--starts", type=int, default=8)
     sy.add_argument("--seed", type=int, default=0)
+    sy.add_argument(
+        "--hand",
+        default=None,
+        help="'default' (graspopt.hand.DEFAULT_GEOMETRY) or a TOML file with a [hand] table (e.g. a sim2d "
+        "scenario): contact i must be reachable by finger i within the joint limits",
+    )
     sy.add_argument("--out", required=True, help="problem file to write (.json or .toml), read by `graspopt solve`")
     args = ap.parse_args(argv)
     if args.cmd == "synthesize":
@@ -189,6 +195,30 @@ def _parse_load(spec: str) -> dict[str, list[float]]:
     return {"f_ext": f, "m_ext": m}
 
 
+def _load_hand(spec: str) -> Any:
+    """``default`` or a TOML file whose ``[hand]`` table (or top level) is a HandGeometry."""
+    from .hand import DEFAULT_GEOMETRY, HandGeometry
+
+    if spec == "default":
+        return DEFAULT_GEOMETRY
+    path = Path(spec)
+    if path.suffix != ".toml" or not path.is_file():
+        raise ParameterError("--hand", spec, "'default' or an existing .toml file with a [hand] table")
+    import tomllib
+
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ParameterError("--hand", spec, f"a readable TOML file ({exc})") from None
+    table = data.get("hand", data)
+    if not isinstance(table, dict):
+        raise ParameterError("--hand", spec, "a [hand] table")
+    try:
+        return HandGeometry.from_dict(table)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError("--hand", spec, f"a valid hand ({exc})") from None
+
+
 def _synthesize(args: argparse.Namespace) -> int:
     from .surfaces import parse_surface
     from .synthesis import synthesize
@@ -207,6 +237,7 @@ def _synthesize(args: argparse.Namespace) -> int:
             raise ParameterError("--starts", args.starts, "an integer in [1, 1000]")
         if args.seed < 0:
             raise ParameterError("--seed", args.seed, "an integer >= 0")
+        hand = _load_hand(args.hand) if args.hand is not None else None
         res = synthesize(
             surface,
             args.contacts,
@@ -215,7 +246,10 @@ def _synthesize(args: argparse.Namespace) -> int:
             budget=args.budget,
             starts=args.starts,
             seed=args.seed,
+            hand=hand,
         )
+        if hand is not None and not res.reachable:
+            raise ParameterError("--hand", args.hand, "a hand that reaches a placement holding the load (none found)")
     except GraspOptError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

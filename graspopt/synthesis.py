@@ -55,6 +55,8 @@ class SynthesisResult:
         Problems solved.
     seconds : float
         Wall time [s].
+    reachable : bool or None
+        With a hand: whether every contact is reachable by its finger within the joint limits.
     """
 
     params: F
@@ -64,6 +66,7 @@ class SynthesisResult:
     start_margins: list[float] = field(default_factory=list)
     evaluations: int = 0
     seconds: float = 0.0
+    reachable: bool | None = None
 
 
 @dataclass
@@ -73,8 +76,49 @@ class _Setup:
     contact: dict[str, Any]
     load: dict[str, F]
     budget: float
+    hand: Any = None
+    reach_weight: float = 10.0
     solvers: dict[Any, Any] = field(default_factory=dict)
     count: int = 0
+
+    def reach_penalty(self, points: list[F]) -> float:
+        """Joint-limit violation [rad] plus distance out of the workspace [m], weighted [N].
+
+        Contact ``i`` is finger ``i``'s; each finger's closed-form IK (no clamping) is compared
+        with the joint limits. 0 when every contact is reachable within the limits.
+        """
+        if self.hand is None:
+            return 0.0
+        from .hand.finger import finger_fk, finger_ik
+
+        g = self.hand
+        lengths = (g.l1, g.l2, g.l3)
+        pen = 0.0
+        for i, p in enumerate(points):
+            t = p + np.array([0.0, 0.0, g.grasp_height])
+            a1, a2, a3, good = finger_ik(g.base_positions[i], g.base_frames[i], lengths, t[0], t[1], t[2])
+            for a, lo, hi in zip((a1, a2, a3), g.lower, g.upper, strict=True):
+                pen += max(0.0, lo - a) + max(0.0, a - hi)
+            if not good:
+                q = finger_fk(g.base_positions[i], g.base_frames[i], lengths, a1, a2, a3)
+                pen += 100.0 * float(np.linalg.norm(np.array(q) - t))  # 1 cm out of reach ~ 1 rad
+        return self.reach_weight * pen
+
+    def reach_gradient(self, u: F) -> tuple[float, F]:
+        """:meth:`reach_penalty` at ``u`` and its gradient (central differences: the IK is cheap)."""
+        pts = [self.surface.point(u[2 * i : 2 * i + 2])[0] for i in range(self.k)]
+        pen = self.reach_penalty(pts)
+        grad = np.zeros_like(u)
+        if self.hand is None:
+            return pen, grad
+        h = 1e-6
+        for j in range(u.size):
+            e = np.zeros_like(u)
+            e[j] = h
+            up = [self.surface.point((u + e)[2 * i : 2 * i + 2])[0] for i in range(self.k)]
+            dn = [self.surface.point((u - e)[2 * i : 2 * i + 2])[0] for i in range(self.k)]
+            grad[j] = (self.reach_penalty(up) - self.reach_penalty(dn)) / (2 * h)
+        return pen, grad
 
     def problem(self, u: F) -> tuple[GraspProblem, list[tuple[F, F]]]:
         cs, jac = [], []
@@ -124,6 +168,7 @@ def _setup(
     load: Mapping[str, ArrayLike] | None,
     contact: dict[str, Any] | None,
     budget: float,
+    hand: Any = None,
 ) -> _Setup:
     if not isinstance(surface, Surface):
         raise ParameterError("surface", type(surface).__name__, "a graspopt.surfaces.Surface")
@@ -137,7 +182,14 @@ def _setup(
         if key not in known:
             raise ParameterError(f"load.{key}", ld[key], "f_ext, r_ext or m_ext (3 numbers each)")
     ct = {"mu": 0.5, "model": "soft_elliptic", "mu_t": 0.002, **(contact or {})}
-    setup = _Setup(surface, n_contacts, ct, {k: np.asarray(v, dtype=float) for k, v in ld.items()}, float(budget))
+    if hand is not None:
+        from .hand import HandGeometry
+
+        if not isinstance(hand, HandGeometry):
+            raise ParameterError("hand", type(hand).__name__, "a graspopt.hand.HandGeometry")
+        if n_contacts > hand.n_fingers:
+            raise ParameterError("n_contacts", n_contacts, f"at most the hand's {hand.n_fingers} fingers")
+    setup = _Setup(surface, n_contacts, ct, {k: np.asarray(v, dtype=float) for k, v in ld.items()}, float(budget), hand)
     setup.problem(np.zeros(2 * n_contacts))  # validates the contact and load fields once
     return setup
 
@@ -159,6 +211,7 @@ def synthesize(
     starts: int = 8,
     seed: int = 0,
     max_iter: int = 60,
+    hand: Any = None,
 ) -> SynthesisResult:
     """Place ``n_contacts`` contacts on ``surface`` to maximise the smallest friction margin.
 
@@ -179,11 +232,15 @@ def synthesize(
         Random feasible starting placements (seeded by ``seed``).
     max_iter : int
         L-BFGS-B iterations per start.
+    hand : HandGeometry, optional
+        Contact ``i`` must be reachable by finger ``i`` within the joint limits (closed-form
+        IK): unreachable placements are penalised (joint-limit violation and distance out of
+        the workspace) and the result's ``reachable`` says whether the best one is.
     """
     from scipy.optimize import minimize
 
     t0 = time.perf_counter()
-    setup = _setup(surface, n_contacts, load, contact, budget)
+    setup = _setup(surface, n_contacts, load, contact, budget, hand)
     if isinstance(starts, bool) or not isinstance(starts, int) or not 1 <= starts <= 1000:
         raise ParameterError("starts", starts, "an integer in [1, 1000]")
     rng = np.random.default_rng(seed)
@@ -192,7 +249,10 @@ def synthesize(
 
     def fun(u: F) -> tuple[float, F]:
         m, g, _ = margin_and_gradient(setup, u)
-        return (INFEASIBLE_SCORE, np.zeros_like(u)) if math.isnan(m) else (-m, -g)
+        pen, dpen = setup.reach_gradient(u)
+        if math.isnan(m):
+            return INFEASIBLE_SCORE + pen, dpen
+        return -m + pen, -g + dpen
 
     best: tuple[float, F] | None = None
     finals: list[float] = []
@@ -207,7 +267,7 @@ def synthesize(
             finals.append(math.nan)
             continue
         res = minimize(fun, u0, jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": max_iter})
-        m = -float(res.fun) if res.fun < INFEASIBLE_SCORE else math.nan
+        m = -float(res.fun) if res.fun < INFEASIBLE_SCORE else math.nan  # margin less the reach penalty
         finals.append(m)
         if not math.isnan(m) and (best is None or m > best[0]):
             best = (m, np.asarray(res.x, dtype=float))
@@ -216,8 +276,9 @@ def synthesize(
     m, u = best
     prob, _ = setup.problem(u)
     sol = setup.solve(prob)
+    reach = setup.reach_gradient(u)[0] == 0.0 if hand is not None else None
     return SynthesisResult(
-        u.reshape(n_contacts, 2), prob, sol, float(sol.objective), finals, setup.count, time.perf_counter() - t0
+        u.reshape(n_contacts, 2), prob, sol, float(sol.objective), finals, setup.count, time.perf_counter() - t0, reach
     )
 
 

@@ -89,3 +89,19 @@ def test_cli_writes_a_problem_graspopt_solve_reads(tmp_path):
     r2 = subprocess.run([sys.executable, "-m", "graspopt", "solve", str(out), "--json"], capture_output=True, text=True)
     assert r2.returncode == 0, r2.stderr
     assert json.loads(r2.stdout)["status"] == "optimal"
+
+
+def test_hand_constrained_synthesis_is_reachable_by_the_hand():
+    from graspopt.hand import DEFAULT_GEOMETRY, ik_closed_form
+
+    hand = DEFAULT_GEOMETRY
+    cyl = CylinderSurface(0.050, 0.06)
+    res = synthesize(cyl, 4, LOAD, budget=5.0, starts=3, seed=1, hand=hand)
+    assert res.reachable is True
+    targets = np.array([c.position for c in res.problem.contacts]) + [0, 0, hand.grasp_height]
+    assert ik_closed_form(hand, targets).ok.all()  # every finger reaches its contact within the limits
+    setup = _setup(cyl, 4, LOAD, None, 5.0, hand)
+    far = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # all contacts at one point: fingers 2-4 cannot
+    assert setup.reach_gradient(far)[0] > 0
+    with pytest.raises(go.ParameterError, match="n_contacts"):
+        synthesize(cyl, 5, LOAD, hand=hand)

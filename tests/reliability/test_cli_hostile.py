@@ -86,6 +86,8 @@ GRASPOPT = [
         "g.json",
     ],  # fmt: skip
     ["synthesize", "--object", "cylinder:d=0.05,h=0.1", "--out", "afile"],
+    ["synthesize", "--object", "cylinder:d=0.05,h=0.1", "--hand", "nofile.toml", "--out", "g.json"],
+    ["synthesize", "--object", "cylinder:d=0.05,h=0.1", "--hand", "prob.txt", "--out", "g.json"],
 ]
 SIM2D = [
     ["run", "--diameter-mm", "150"],
