@@ -7,10 +7,12 @@ in a box (:attr:`Surface.bounds`); the object's reference point is its centre (t
 
 * :class:`CylinderSurface` -- diameter ``d``, height ``h``, axis z: ``u = (angle [rad], z [m])``;
 * :class:`SphereSurface` -- diameter ``d``: ``u = (longitude, latitude)`` [rad] (the poles
-  excluded, where the parametrisation is singular).
+  excluded, where the parametrisation is singular);
+* :class:`SuperquadricSurface` -- half-axes ``a, b, c`` and shape exponents: ellipsoids,
+  and boxes with rounded edges.
 
-:func:`parse_surface` reads the command-line form ``cylinder:d=0.075,h=0.1`` or
-``sphere:d=0.06``.
+:func:`parse_surface` reads the command-line forms ``cylinder:d=0.075,h=0.1``,
+``sphere:d=0.06``, ``box:x=0.05,y=0.04,z=0.06`` and ``superquadric:a=..,b=..,c=..,e1=..,e2=..``.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from numpy.typing import NDArray
 
 from .errors import ParameterError
 
-__all__ = ["CylinderSurface", "SphereSurface", "Surface", "parse_surface"]
+__all__ = ["CylinderSurface", "SphereSurface", "SuperquadricSurface", "Surface", "parse_surface"]
 
 F = NDArray[np.float64]
 
@@ -113,8 +115,90 @@ class SphereSurface(Surface):
         return f"sphere d = {1e3 * self.diameter:.1f} mm"
 
 
+def _spow(x: float, e: float) -> float:
+    """``sign(x) |x|^e``."""
+    return math.copysign(abs(x) ** e, x)
+
+
+@dataclass(frozen=True)
+class SuperquadricSurface(Surface):
+    """Superellipsoid with half-axes ``a``, ``b``, ``c`` [m] and shape exponents ``e1``, ``e2``.
+
+    ``p(eta, omega) = (a C(eta)^e1 C(omega)^e2, b C(eta)^e1 S(omega)^e2, c S(eta)^e1)`` with
+    ``C(t)^e = sign(cos t) |cos t|^e`` (and ``S`` alike): ``e1 = e2 = 1`` is an ellipsoid, small
+    exponents give a box with rounded edges (:func:`parse_surface` ``box:`` uses 0.2). The
+    inward normal is the gradient of the implicit function, normalised; the derivatives with
+    respect to ``u = (omega, eta)`` are central differences (step 1e-7 rad: the closed forms
+    are long and the map is smooth away from the rounded edges).
+    """
+
+    a: float
+    b: float
+    c: float
+    e1: float = 1.0
+    e2: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("a", "b", "c"):
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+        for name in ("e1", "e2"):
+            v = getattr(self, name)
+            try:
+                x = float(v)
+            except (TypeError, ValueError, OverflowError):
+                raise ParameterError(name, v, "a shape exponent in [0.1, 2]") from None
+            if not 0.1 <= x <= 2.0:
+                raise ParameterError(name, v, "a shape exponent in [0.1, 2]")
+            object.__setattr__(self, name, x)
+
+    def bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Longitude ``omega`` in ``[-2 pi, 2 pi]``, latitude ``eta`` within 80 degrees of the equator."""
+        return ((-2 * math.pi, 2 * math.pi), (-math.radians(80), math.radians(80)))
+
+    def _pn(self, w: float, t: float) -> tuple[F, F]:
+        ct, st, cw, sw = math.cos(t), math.sin(t), math.cos(w), math.sin(w)
+        p = np.array(
+            [
+                self.a * _spow(ct, self.e1) * _spow(cw, self.e2),
+                self.b * _spow(ct, self.e1) * _spow(sw, self.e2),
+                self.c * _spow(st, self.e1),
+            ]
+        )
+        g = np.array(
+            [
+                _spow(ct, 2 - self.e1) * _spow(cw, 2 - self.e2) / self.a,
+                _spow(ct, 2 - self.e1) * _spow(sw, 2 - self.e2) / self.b,
+                _spow(st, 2 - self.e1) / self.c,
+            ]
+        )
+        return p, -g / np.linalg.norm(g)
+
+    def point(self, u: F) -> tuple[F, F, F, F]:
+        """Point, inward normal and derivatives at ``u = (omega, eta)``."""
+        w, t = float(u[0]), float(u[1])
+        p, n = self._pn(w, t)
+        h = 1e-7
+        dp = np.empty((3, 2))
+        dn = np.empty((3, 2))
+        for j, (dw, dt) in enumerate(((h, 0.0), (0.0, h))):
+            pp, np_ = self._pn(w + dw, t + dt)
+            pm, nm = self._pn(w - dw, t - dt)
+            dp[:, j] = (pp - pm) / (2 * h)
+            dn[:, j] = (np_ - nm) / (2 * h)
+        return p, n, dp, dn
+
+    def describe(self) -> str:
+        """One-line description."""
+        return (
+            f"superquadric {1e3 * 2 * self.a:.1f} x {1e3 * 2 * self.b:.1f} x {1e3 * 2 * self.c:.1f} mm, "
+            f"exponents {self.e1:g}, {self.e2:g}"
+        )
+
+
 def parse_surface(spec: str) -> Surface:
-    """Read ``cylinder:d=0.075,h=0.1`` or ``sphere:d=0.06`` (metres)."""
+    """Read ``cylinder:d=0.075,h=0.1``, ``sphere:d=0.06``, ``box:x=0.05,y=0.04,z=0.06`` (edge
+    lengths) or ``superquadric:a=..,b=..,c=..,e1=..,e2=..`` (half-axes; metres).
+    """  # noqa: D205
     kind, _, rest = str(spec).partition(":")
     fields: dict[str, str] = {}
     for part in filter(None, rest.split(",")):
@@ -130,4 +214,14 @@ def parse_surface(spec: str) -> Surface:
         if set(fields) != {"d"}:
             raise ParameterError("object", spec, "sphere:d=DIAMETER [m]")
         return SphereSurface(fields["d"])  # type: ignore[arg-type]
-    raise ParameterError("object", spec, "cylinder:d=...,h=... or sphere:d=...")
+    if kind == "box":
+        if set(fields) != {"x", "y", "z"}:
+            raise ParameterError("object", spec, "box:x=LENGTH,y=WIDTH,z=HEIGHT [m] (edge lengths)")
+        half = [0.5 * _positive(f"box {k}", fields[k]) for k in ("x", "y", "z")]
+        return SuperquadricSurface(half[0], half[1], half[2], 0.2, 0.2)
+    if kind == "superquadric":
+        if not {"a", "b", "c"} <= set(fields) <= {"a", "b", "c", "e1", "e2"}:
+            raise ParameterError("object", spec, "superquadric:a=..,b=..,c=..[,e1=..,e2=..] [m]")
+        vals: dict[str, object] = {"e1": 1.0, "e2": 1.0, **fields}
+        return SuperquadricSurface(**vals)  # type: ignore[arg-type]  # checked in __post_init__
+    raise ParameterError("object", spec, "cylinder:d=..,h=.., sphere:d=.., box:x=..,y=..,z=.. or superquadric:...")

@@ -105,3 +105,22 @@ def test_hand_constrained_synthesis_is_reachable_by_the_hand():
     assert setup.reach_gradient(far)[0] > 0
     with pytest.raises(go.ParameterError, match="n_contacts"):
         synthesize(cyl, 5, LOAD, hand=hand)
+
+
+def test_box_and_superquadric_surfaces():
+    box = parse_surface("box:x=0.05,y=0.04,z=0.06")
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        u = np.array([rng.uniform(-3, 3), rng.uniform(-1.2, 1.2)])
+        p, n, dp, dn = box.point(u)
+        assert abs(np.linalg.norm(n) - 1) < 1e-12 and n @ p < 0  # inward unit normal
+        assert np.all(np.abs(p) <= [0.025 + 1e-12, 0.02 + 1e-12, 0.03 + 1e-12])
+        assert abs(n @ dp[:, 0]) < 1e-5 * (1 + np.linalg.norm(dp[:, 0]))  # tangent to the surface
+    ell = parse_surface("superquadric:a=0.03,b=0.03,c=0.03")  # e1 = e2 = 1: a sphere of radius 3 cm
+    p, n, _, _ = ell.point(np.array([0.4, 0.3]))
+    np.testing.assert_allclose(np.linalg.norm(p), 0.03, atol=1e-12)
+    np.testing.assert_allclose(n, -p / 0.03, atol=1e-12)
+    res = synthesize(box, 4, LOAD, budget=5.0, starts=2, seed=0)
+    assert res.solution.ok and res.margin > 0
+    with pytest.raises(go.ParameterError, match="e1"):
+        parse_surface("superquadric:a=0.02,b=0.03,c=0.04,e1=5")
