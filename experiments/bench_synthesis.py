@@ -14,8 +14,8 @@ Side by side in one run (one core):
    fingers at 0, 90, 180, 270 degrees in the grasp plane), for the paper's 50 mm and 75 mm
    cylinders under a load with a lateral force and moments, with contact ``i`` constrained to
    be reachable by finger ``i`` of the sandbox's calibrated hand (closed-form IK within the
-   joint limits); the table re-checks reachability independently (each contact given to the
-   finger whose base is nearest in angle).
+   joint limits; the random restarts skip unreachable placements); the table re-checks
+   reachability with the vectorised IK.
 3. ``synthesis.png``: the synthesised grasps in 3-D with their friction cones and forces.
 
 Usage: ``python experiments/bench_synthesis.py [--out experiments/results] [--problems 200]``
@@ -118,25 +118,18 @@ def pyramid_section(problems: list[go.GraspProblem]) -> list[str]:
 
 
 def reachable(contacts: tuple[go.Contact, ...]) -> bool:
-    """Whether the sandbox's calibrated hand reaches every contact (nearest finger in angle)."""
+    """Whether the sandbox's calibrated hand reaches every contact, contact i by finger i.
+
+    Checked with the vectorised ``ik_closed_form`` (the synthesis uses the scalar IK).
+    """
     from graspopt.hand import ik_closed_form
-    from sim2d import default_scenario
 
     hand = default_scenario().hand
-    bases = np.array(hand.base_angles)
-    tg = np.zeros((hand.n_fingers, 3))
-    used: set[int] = set()
-    pts = [c.position for c in contacts]
-    if len(pts) > hand.n_fingers:
-        return False
-    for p in pts:
-        ang = math.atan2(p[1], p[0])
-        d = [abs(math.remainder(ang - b, 2 * math.pi)) if f not in used else 9.0 for f, b in enumerate(bases)]
-        f = int(np.argmin(d))
-        used.add(f)
-        tg[f] = p + [0.0, 0.0, hand.grasp_height]
-    res = ik_closed_form(hand, tg)
-    return bool(all(res.ok[f] for f in used))
+    tg = hand_targets = np.array([list(hand.base_positions[i]) for i in range(hand.n_fingers)])
+    for i, c in enumerate(contacts):
+        tg[i] = c.position + [0.0, 0.0, hand.grasp_height]
+    res = ik_closed_form(hand, hand_targets)
+    return bool(res.ok[: len(contacts)].all())
 
 
 def synthesis_section(seed: int) -> tuple[list[str], dict[float, go.Solution]]:
@@ -145,8 +138,8 @@ def synthesis_section(seed: int) -> tuple[list[str], dict[float, go.Solution]]:
         f"Synthesis on the paper's cylinders (height 60 mm), load f = {LOAD['f_ext']} N, m = {LOAD['m_ext']} N m, "
         f"total normal force <= {BUDGET} N, 4 soft-elliptic contacts (mu 0.5):",
         "",
-        "| cylinder | paper posture margin [N] | synthesis margin [N] (time), reachable | random restarts, same time "
-        "(unconstrained) | synthesis solves | random solves | reachable (independent check) |",
+        "| cylinder | paper posture margin [N] | synthesis margin [N] (time) | random restarts, same time [N] "
+        "| synthesis solves | random solves | reachable by the hand (independent check) |",
         "|---|---:|---:|---:|---:|---:|---|",
     ]
     sols = {}
@@ -156,10 +149,10 @@ def synthesis_section(seed: int) -> tuple[list[str], dict[float, go.Solution]]:
         t0 = time.perf_counter()
         res = synthesize(cyl, 4, LOAD, budget=BUDGET, starts=6, seed=seed, hand=default_scenario().hand)
         el = time.perf_counter() - t0
-        rnd = random_search(cyl, 4, el, LOAD, budget=BUDGET, seed=seed)
+        rnd = random_search(cyl, 4, el, LOAD, budget=BUDGET, seed=seed, hand=default_scenario().hand)
         sols[D] = res.solution
         lines.append(
-            f"| {1e3 * D:.0f} mm | {paper:.4f} | {res.margin:.4f} ({el:.1f} s) | {rnd.margin:.4f} | "
+            f"| {1e3 * D:.0f} mm | {paper:.5f} | {res.margin:.5f} ({el:.1f} s) | {rnd.margin:.5f} | "
             f"{res.evaluations} | {rnd.evaluations} | {'yes' if reachable(res.problem.contacts) else 'no'} |"
         )
     return lines, sols

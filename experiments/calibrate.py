@@ -283,7 +283,12 @@ def _main(argv: list[str] | None = None) -> int:
     popsize, maxiter = (6, 4) if args.quick else (20, 14)
     maxfev = 20 if args.quick else args.polish_evals
     seeds = [args.seed + k for k in range(args.starts)]
-    starts = _pool_map(_search, [(sd, popsize, maxiter, False) for sd in seeds], args.workers, args.min_rise, "starts")
+    if x_from is not None:  # one start: the given scenario
+        seeds = []
+        starts = [(-1, objective(np.array(x_from)), [float(v) for v in x_from], 1)]
+    else:
+        jobs = [(sd, popsize, maxiter, False) for sd in seeds]
+        starts = _pool_map(_search, jobs, args.workers, args.min_rise, "starts")
     starts.sort(key=lambda r: (r[1], r[0]))
     n_polish = args.polish if x_from is None else 1
     polished = _pool_map(

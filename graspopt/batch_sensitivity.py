@@ -125,11 +125,12 @@ def batch_sensitivities(result: BatchResult) -> BatchSensitivities:
     Gc = np.take(gG, cols.ravel(), axis=2).reshape(B, 6, N, 3).transpose(0, 2, 1, 3)  # (B, N, 6, 3)
     Gf, Gm = Gc[:, :, :3], Gc[:, :, 3:]  # rows a, columns c
     # d value / d r_i[j] = sum_ac Gm[a, c] (e_j x R[:, c])_a
-    pos = np.einsum("jab,nkac,nkbc->nkj", _SKEW, Gm, R)
+    T = np.matmul(Gm, R.transpose(0, 1, 3, 2)).reshape(B * N, 9)  # sum_c Gm[a, c] R[b, c]
+    pos = (T @ _SKEW.reshape(3, 9).T).reshape(B, N, 3)
     # d value / d n_i[j] = sum Gf . dR_j + sum_c Gm[:, c] . (r x dR_j[:, c]) (+ the torsion column)
     dR = _frame_derivatives(nrm_in.reshape(B * N, 3)).reshape(B, N, 3, 3, 3)
     W = Gf + np.cross(Gm, pos_in[:, :, :, None], axisa=2, axisb=2, axisc=2)
-    nrm = np.einsum("nkac,nkjac->nkj", W, dR)
+    nrm = np.matmul(dR.reshape(B * N, 3, 9), W.reshape(B * N, 9, 1)).reshape(B, N, 3)
     tor = np.array([m.has_torsion for m in st.models])
     if tor.any():
         ti = np.flatnonzero(tor)

@@ -291,14 +291,23 @@ def random_search(
     budget: float = 10.0,
     seed: int = 0,
     max_evaluations: int = 200_000,
+    hand: Any = None,
 ) -> SynthesisResult:
-    """Search at random (the baseline): placements for ``seconds`` of wall time, the best kept (same scoring)."""
+    """Search at random (the baseline): placements for ``seconds`` of wall time, the best kept.
+
+    With ``hand``, placements the hand cannot reach (contact ``i`` by finger ``i``) are skipped
+    before they are solved.
+    """
     t0 = time.perf_counter()
-    setup = _setup(surface, n_contacts, load, contact, budget)
+    setup = _setup(surface, n_contacts, load, contact, budget, hand)
     rng = np.random.default_rng(seed)
     best: tuple[float, F] | None = None
     while (time.perf_counter() - t0 < seconds or best is None) and setup.count < max_evaluations:
         u = _random_u(rng, surface, n_contacts)
+        if hand is not None and setup.reach_gradient(u)[0] > 0.0:
+            if time.perf_counter() - t0 > 10 * seconds + 60:
+                break  # nothing reachable found in a long while
+            continue
         prob, _ = setup.problem(u)
         sol = setup.solve(prob)
         if sol.ok and (best is None or sol.objective > best[0]):
@@ -309,6 +318,7 @@ def random_search(
         raise ParameterError("load", load, "a load some placement of these contacts can hold (none found)")
     prob, _ = setup.problem(best[1])
     sol = setup.solve(prob)
+    reach = True if hand is not None else None
     return SynthesisResult(
-        best[1].reshape(n_contacts, 2), prob, sol, best[0], [best[0]], setup.count, time.perf_counter() - t0
+        best[1].reshape(n_contacts, 2), prob, sol, best[0], [best[0]], setup.count, time.perf_counter() - t0, reach
     )
