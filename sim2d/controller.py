@@ -65,6 +65,7 @@ class Controller:
         self.hand = hand._replace(q_init=q0)
         self.state = control_state(sc, q0, tips0)
         self.n_fingers = F
+        self._no_record: Recorder | None = None
 
     @property
     def phase(self) -> list[Phase]:
@@ -89,10 +90,12 @@ class Controller:
     def advance(self, out: PlantOutput, k: int = -1, recorder: Recorder | None = None) -> None:
         """Second half: measured angles from ``out``, CPG step, record row ``k`` of ``recorder`` if given."""
         rec = recorder
-        if rec is None:
-            from .state import new_recorder
+        if rec is None:  # nothing recorded: an empty recorder, made once
+            if self._no_record is None:
+                from .state import new_recorder
 
-            rec, k = new_recorder(0, self.n_fingers), -1
+                self._no_record = new_recorder(0, self.n_fingers)
+            rec, k = self._no_record, -1
         data = (
             float(out.angle),
             float(out.omega),
