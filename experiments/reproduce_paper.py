@@ -76,6 +76,19 @@ def qualitative(ep50, ep75) -> list[tuple[str, bool, str]]:
             f"peak joint 1: {j50:.3f} rad (50 mm), {j75:.3f} rad (75 mm), limit {lim:.3f}",
         )
     )
+    # the groups' contact phases overlap: once first grasped, the object is never let go
+    dropped = []
+    for ep in (ep50, ep75):
+        rot = (ep.phase == 2).any(axis=1)  # a group in ROTATE holds the object
+        first = int(np.argmax(rot))
+        dropped.append(float((~rot[first:]).mean()) if rot.any() else 1.0)
+    out.append(
+        (
+            "the object is always held by a group once grasped (the contact phases overlap)",
+            max(dropped) == 0.0,
+            f"time without a holding group: {100 * dropped[0]:.1f} % (50 mm), {100 * dropped[1]:.1f} % (75 mm)",
+        )
+    )
     m50, m75 = ep50.metrics(), ep75.metrics()
     gap = abs(m50.non_contact_period - m75.non_contact_period) / m50.non_contact_period
     out.append(

@@ -78,7 +78,7 @@ def test_matrix_reaches_the_edge_paths():
 
 
 def test_measured_equals_commanded_on_the_kinematic_plant():
-    sc = default_scenario(warmup=2.0, duration=20.0)
+    sc = default_scenario(warmup=10.0, duration=30.0)
     a = run_episode(sc, fast=False)
     b = run_episode(sc.with_(joint_angles="measured"), fast=False)
     np.testing.assert_allclose(a.q_measured, a.q, atol=1e-9)  # the IK of the tips gives the command back
