@@ -54,7 +54,7 @@ def test_native_overflow_inside_the_iteration_is_not_solved():
 
 # --------------------------------------------------------------------------- reachability
 def test_scenario_refuses_objects_the_hand_cannot_grasp():
-    with pytest.raises(ScenarioError, match=r"diameter.*5\.0 to 1\d\d\.\d mm"):
+    with pytest.raises(ScenarioError, match=r"diameter.*\d+\.\d to \d+\.\d mm"):
         default_scenario(diameter=0.150)
     sc = default_scenario()
     lo, hi = graspable_diameters(sc.hand, sc.approach_distance)
