@@ -22,7 +22,7 @@ from .problem import ObjectiveKind, Structure
 if TYPE_CHECKING:
     from .batch import BatchResult
 
-__all__ = ["BatchSensitivities", "batch_sensitivities"]
+__all__ = ["BatchSensitivities", "batch_sensitivities", "frame_derivatives"]
 
 F = NDArray[np.float64]
 
@@ -75,8 +75,11 @@ def _maps(st: Structure) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[
     return order, starts, src[starts], Mb, prog.a_coef[order]
 
 
-def _frame_derivatives(n: F) -> F:
-    """``d R / d n_j`` for a batch of unit normals (M, 3): shape (M, 3 [j], 3, 3)."""
+def frame_derivatives(n: F) -> F:
+    """``d R / d n_j`` of the frames ``R = [n, t1, t2]`` built by :func:`graspopt.tangent_basis`.
+
+    For a batch of unit normals (M, 3): shape (M, 3 [j], 3, 3).
+    """
     M = n.shape[0]
     a = np.zeros((M, 3))
     a[np.arange(M), np.argmin(np.abs(n), axis=1)] = 1.0  # the axis tangent_basis uses
@@ -128,7 +131,7 @@ def batch_sensitivities(result: BatchResult) -> BatchSensitivities:
     T = np.matmul(Gm, R.transpose(0, 1, 3, 2)).reshape(B * N, 9)  # sum_c Gm[a, c] R[b, c]
     pos = (T @ _SKEW.reshape(3, 9).T).reshape(B, N, 3)
     # d value / d n_i[j] = sum Gf . dR_j + sum_c Gm[:, c] . (r x dR_j[:, c]) (+ the torsion column)
-    dR = _frame_derivatives(nrm_in.reshape(B * N, 3)).reshape(B, N, 3, 3, 3)
+    dR = frame_derivatives(nrm_in.reshape(B * N, 3)).reshape(B, N, 3, 3, 3)
     W = Gf + np.cross(Gm, pos_in[:, :, :, None], axisa=2, axisb=2, axisc=2)
     nrm = np.matmul(dR.reshape(B * N, 3, 9), W.reshape(B * N, 9, 1)).reshape(B, N, 3)
     tor = np.array([m.has_torsion for m in st.models])

@@ -73,21 +73,10 @@ def _skew(v: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _frame_derivatives(n: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``d R / d n_j`` (3, 3, 3) of the frame ``R = [n, t1, t2]`` built by :func:`graspopt.tangent_basis`."""
-    a = np.zeros(3)
-    a[int(np.argmin(np.abs(n)))] = 1.0  # the axis tangent_basis uses, locally constant
-    c = np.cross(n, a)
-    cn = float(np.sqrt(c @ c))
-    t1 = c / cn
-    out = np.empty((3, 3, 3))
-    for j in range(3):
-        d = np.zeros(3)
-        d[j] = 1.0
-        dc = np.cross(d, a)
-        dt1 = (dc - t1 * (t1 @ dc)) / cn
-        dt2 = np.cross(d, t1) + np.cross(n, dt1)
-        out[j] = np.column_stack([d, dt1, dt2])
-    return out
+    """``d R / d n_j`` (3, 3, 3) of the frame ``R = [n, t1, t2]`` (the batched formula for one normal)."""
+    from .batch_sensitivity import frame_derivatives
+
+    return frame_derivatives(np.asarray(n, dtype=float)[None, :])[0]
 
 
 def _source_derivatives(solution: Solution, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64], int]:

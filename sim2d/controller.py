@@ -96,14 +96,4 @@ class Controller:
 
                 self._no_record = new_recorder(0, self.n_fingers)
             rec, k = self._no_record, -1
-        data = (
-            float(out.angle),
-            float(out.omega),
-            out.contact,
-            out.normal_force,
-            out.tangential_force,
-            out.slip,
-            bool(out.gfo_ok),
-            out.tip_positions,
-        )
-        self.tick.after_plant(int(k), self.state, self.hand, self.settings, self.oscillator, rec, data)
+        self.tick.after_plant(int(k), self.state, self.hand, self.settings, self.oscillator, rec, out.as_tick_input())

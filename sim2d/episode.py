@@ -221,16 +221,7 @@ def _run_with_plant(ctl: Controller, n_warm: int, K: int) -> Episode:
         c1 = clock()
         o = plant.step(tips, hold, float(w_cmd[0]))
         c2 = clock()
-        out = (
-            float(o.angle),
-            float(o.omega),
-            o.contact,
-            o.normal_force,
-            o.tangential_force,
-            o.slip,
-            bool(o.gfo_ok),
-            o.tip_positions,
-        )
+        out = o.as_tick_input()
         after(n - n_warm, st, hand, c, osc, rec, out)
         c3 = clock()
         t_ctl += c1 - c0

@@ -8,7 +8,7 @@ velocity, and returns what happened (:class:`PlantOutput`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,6 +49,19 @@ class PlantOutput:
     slip: NDArray[np.float64]
     gfo_ok: bool = True
     tip_positions: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+
+    def as_tick_input(self) -> tuple[Any, ...]:
+        """Return the tuple :func:`sim2d.tick.after_plant` reads (plain floats and bool: fixed numba types)."""
+        return (
+            float(self.angle),
+            float(self.omega),
+            self.contact,
+            self.normal_force,
+            self.tangential_force,
+            self.slip,
+            bool(self.gfo_ok),
+            self.tip_positions,
+        )
 
 
 class Plant(Protocol):
