@@ -4,7 +4,10 @@ Set: B problems, 4 soft-elliptic contacts spread around a 30 mm cylinder (+-0.3 
 and a 1 mN m moment (feasible: every row ends "Solved", so no row needs the one-by-one
 interpretation). Paths: ``GraspBatch.solve`` (arrays in, forces out: assembly, kernel and the
 output arrays), the native kernel alone on prepared arrays, ``solve_many`` on GraspProblem
-lists, and reused Clarabel one by one (on the first 1000). Best of 3 rounds each.
+lists, and reused Clarabel one by one (on the first 1000). Best of 3 rounds each. Then the
+batched derivatives against the solve: objective gradients (``BatchResult.sensitivities``) and,
+on the same set with the ``min_squared`` objective, the force Jacobian of every parameter group
+(``BatchResult.force_jacobian``).
 
 Usage: ``python experiments/bench_batch.py [--B 10000]``
 """
@@ -14,11 +17,13 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from dataclasses import replace
 from datetime import date
 
 import numpy as np
 
 import graspopt as go
+from graspopt.force_jacobian import GROUPS
 
 
 def make(B: int, seed: int = 0) -> go.GraspBatch:
@@ -76,6 +81,25 @@ def main() -> None:
         f"kernel's answers): {1e3 * t_grad:.1f} ms = {t_grad / t_solve:.2f}x the solve "
         f"(target <= 0.2x: {'met' if t_grad <= 0.2 * t_solve else 'NOT met'})."
     )
+    # force Jacobians: the same set with the strictly convex objective (where they exist)
+    sq = replace(gb, objective=go.Objective.min_squared())
+    res = sq.solve()
+    for name in GROUPS:  # compile / load outside the timing
+        res.force_jacobian(name)
+    t_sq = best(lambda: sq.solve())
+    print(
+        f"\nForce Jacobians of the whole batch (`BatchResult.force_jacobian(name)`, min_squared, "
+        f"solve {1e3 * t_sq:.0f} ms, {int(res.ok.sum())} optimal rows):\n"
+    )
+    print("| parameter group | ms | vs the solve | differentiable rows | target <= 1x |")
+    print("|---|---:|---:|---:|---|")
+    for name in GROUPS:
+        tj = best(lambda: res.force_jacobian(name))
+        J = res.force_jacobian(name)
+        print(
+            f"| {name} | {1e3 * tj:.0f} | {tj / t_sq:.2f}x | {int(J.differentiable.sum())} | "
+            f"{'met' if tj <= t_sq else 'NOT met'} |"
+        )
 
 
 if __name__ == "__main__":

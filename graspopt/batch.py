@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .batch_force_jacobian import BatchForceJacobian
 from .batch_sensitivity import BatchSensitivities
 from .contact import NORMAL_TOLERANCE, Contact, ContactModel, FreeContact, row_norms, tangent_frames
 from .errors import ParameterError, ShapeError
@@ -468,26 +469,36 @@ class BatchResult:
 
     def to_solutions(self) -> list[Solution]:
         """One :class:`~graspopt.Solution` per row (builds the row's problem: the slow, object view)."""
-        each = self.seconds / max(1, len(self.status))
-        out = []
-        for b in range(len(self.status)):
-            if b in self._special:
-                out.append(self._special[b])
-                continue
-            cert = None
-            if b in self._certificates:
-                y, gap = self._certificates[b]
-                cert = Certificate(y, gap, True)
-            out.append(
-                Solution.from_x(
-                    self.batch.problem(b),
-                    self.x[b] if self.status[b] == 0 else None,
-                    STATUS_CODES[int(self.status[b])],
-                    "native",
-                    solve_time=each,
-                    iterations=int(self.iterations[b]),
-                    raw_status=self.raw_status[b],
-                    certificate=cert,
-                )
-            )
-        return out
+        return [self.solution(b) for b in range(len(self.status))]
+
+    def solution(self, b: int) -> Solution:
+        """Row ``b`` as a :class:`~graspopt.Solution` (with the conic pair :func:`graspopt.sensitivities` reads)."""
+        if b in self._special:
+            return self._special[b]
+        cert = None
+        if b in self._certificates:
+            y, gap = self._certificates[b]
+            cert = Certificate(y, gap, True)
+        ok = self.status[b] == 0
+        conic = (self.conic[0][b].copy(), self.conic[1][b].copy()) if ok and len(self.conic[0]) else None
+        return Solution.from_x(
+            self.batch.problem(b),
+            self.x[b] if ok else None,
+            STATUS_CODES[int(self.status[b])],
+            "native",
+            solve_time=self.seconds / max(1, len(self.status)),
+            iterations=int(self.iterations[b]),
+            raw_status=self.raw_status[b],
+            certificate=cert,
+            conic=conic,
+        )
+
+    def force_jacobian(self, name: str) -> BatchForceJacobian:
+        """Return d(optimal world-frame forces) / d(one parameter group) of every row.
+
+        See :mod:`graspopt.batch_force_jacobian`; ``name`` is one of
+        :data:`graspopt.force_jacobian.GROUPS`.
+        """
+        from .batch_force_jacobian import batch_force_jacobian
+
+        return batch_force_jacobian(self, name)

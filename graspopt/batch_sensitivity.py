@@ -22,7 +22,7 @@ from .problem import ObjectiveKind, Structure
 if TYPE_CHECKING:
     from .batch import BatchResult
 
-__all__ = ["BatchSensitivities", "batch_sensitivities", "frame_derivatives"]
+__all__ = ["BatchSensitivities", "batch_sensitivities", "frame_derivatives", "frame_gradient"]
 
 F = NDArray[np.float64]
 
@@ -55,46 +55,78 @@ _SKEW = np.array(
 
 
 @lru_cache(maxsize=64)
-def _maps(st: Structure) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], F, F]:
+def _maps(st: Structure) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], F, F, NDArray[np.int64]]:
     """Return the sums that map conic entries to their sources, fixed per structure.
 
-    ``(order, starts, targets)``: the A entries sorted by source, where each source's run starts
-    and which source it is (``np.add.reduceat`` then adds them up); the b map ``Mb`` (m, nb) and
-    the coefficients of the sorted A entries.
+    The grasp-matrix entries' gradients are outer products (``z_r x_c``, equilibrium rows,
+    coefficient 1); the others (friction coefficients and their inverses) are few:
+    ``(order, starts, targets)`` sorts those entries by source, gives where each source's run
+    starts and which source it is (``np.add.reduceat`` then adds them up); then the b map
+    ``Mb`` (m, nb), the sorted entries' coefficients and the entries of the cone rows (row >= 6).
     """
     from .backends._conic import program
 
     prog = program(st)
-    order = np.argsort(prog.a_src, kind="stable")
+    other = np.flatnonzero(prog.a_src >= 6 * st.n_vars)
+    order = other[np.argsort(prog.a_src[other], kind="stable")]
     src = prog.a_src[order]
     starts = np.flatnonzero(np.r_[True, src[1:] != src[:-1]])
     N = st.n_contacts
     nb = 6 + 2 * N + 2
     Mb = np.zeros((prog.m, nb))
     Mb[np.arange(prog.m), prog.b_src] = prog.b_coef
-    return order, starts, src[starts], Mb, prog.a_coef[order]
+    cone = np.flatnonzero(prog.rows >= 6)
+    cone = cone[np.argsort(prog.rows[cone], kind="stable")]
+    return order, starts, src[starts], Mb, prog.a_coef[order], cone
+
+
+def _cross(u: F, v: F) -> F:
+    """``u x v`` over the last axis (broadcasting; faster than ``np.cross`` on small stacks)."""
+    u0, u1, u2 = u[..., 0], u[..., 1], u[..., 2]
+    v0, v1, v2 = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0], axis=-1)
 
 
 def frame_derivatives(n: F) -> F:
     """``d R / d n_j`` of the frames ``R = [n, t1, t2]`` built by :func:`graspopt.tangent_basis`.
 
-    For a batch of unit normals (M, 3): shape (M, 3 [j], 3, 3).
+    For a batch of unit normals (M, 3): shape (M, 3 [j], 3, 3) (``[m, j]`` is the matrix ``d R / d n_j``).
     """
     M = n.shape[0]
     a = np.zeros((M, 3))
     a[np.arange(M), np.argmin(np.abs(n), axis=1)] = 1.0  # the axis tangent_basis uses
-    c = np.cross(n, a)
-    cn = np.linalg.norm(c, axis=1)[:, None]
+    c = _cross(n, a)
+    cn = np.sqrt(np.einsum("mi,mi->m", c, c))[:, None]
     t1 = c / cn
-    out = np.empty((M, 3, 3, 3))
+    out = np.zeros((M, 3, 3, 3))
     for j in range(3):
-        d = np.zeros((M, 3))
-        d[:, j] = 1.0
-        dc = np.cross(d, a)
+        d = np.zeros((1, 3))
+        d[0, j] = 1.0
+        dc = _cross(d, a)
         dt1 = (dc - t1 * np.einsum("mi,mi->m", t1, dc)[:, None]) / cn
-        dt2 = np.cross(d, t1) + np.cross(n, dt1)
-        out[:, j] = np.stack([d, dt1, dt2], axis=2)
+        out[:, j, j, 0] = 1.0
+        out[:, j, :, 1] = dt1
+        out[:, j, :, 2] = _cross(d, t1) + _cross(n, dt1)
     return out
+
+
+def frame_gradient(n: F, u: F, xc: F) -> F:
+    """``u' (d R / d n_j) xc`` for frames ``R = [n, t1, t2]``: (M, 3) from ``n``, ``u``, ``xc`` (M, 3).
+
+    The contraction of :func:`frame_derivatives` without forming it:
+    ``xc_0 u + xc_2 t1 x u + a x P (xc_1 u + xc_2 u x n) / |n x a|`` with ``P = I - t1 t1'``
+    and ``a`` the axis :func:`graspopt.tangent_basis` crosses ``n`` with.
+    """
+    M = n.shape[0]
+    a = np.zeros((M, 3))
+    a[np.arange(M), np.argmin(np.abs(n), axis=1)] = 1.0
+    c = _cross(n, a)
+    cn = np.sqrt(np.einsum("mi,mi->m", c, c))[:, None]
+    t1 = c / cn
+    x0, x1, x2 = xc[:, 0, None], xc[:, 1, None], xc[:, 2, None]
+    v = x1 * u + x2 * _cross(u, n)
+    p = (v - t1 * np.einsum("mi,mi->m", t1, v)[:, None]) / cn
+    return x0 * u + x2 * _cross(t1, u) + _cross(a, p)
 
 
 def batch_sensitivities(result: BatchResult) -> BatchSensitivities:
@@ -109,7 +141,7 @@ def batch_sensitivities(result: BatchResult) -> BatchSensitivities:
     ok = result.ok
     x, z = result.conic
     A_vals, b = result.conic_data
-    order, starts, targets, Mb, coef = _maps(st)
+    order, starts, targets, Mb, coef, cone = _maps(st)
     sign = -1.0 if st.objective is ObjectiveKind.MAX_MARGIN else 1.0
     na = 6 * nx + 4 * N + 1
     g_src = np.zeros((B, na))
@@ -117,7 +149,11 @@ def batch_sensitivities(result: BatchResult) -> BatchSensitivities:
     terms = coef * np.take(z, prog.rows[order], axis=1) * np.take(x, prog.cols[order], axis=1)
     g_src[:, targets] = sign * np.add.reduceat(terms, starts, axis=1)
     g_b = sign * (-(z @ Mb))
-    gG = g_src[:, : 6 * nx].reshape(B, 6, nx)
+    # the grasp matrix's entries G[r, c] have the gradient z_r x_c (equilibrium rows, coefficient
+    # 1), so per contact the chain rule collapses to vectors: with the world force f_i = R_i x_i
+    # and lam = (lam_f, lam_m) = sign z[:6],
+    #   d value / d r_i = f_i x lam_m,   d value / d n_i = sum_c x_c dR_c' u_i (+ tau_i lam_m),
+    #   u_i = lam_f + lam_m x r_i  (frame_gradient contracts dR without forming it)
     o = 6 * nx
     mu_g, mut_g, imu_g, imut_g = (g_src[:, o + q * N : o + (q + 1) * N] for q in range(4))
     mu, mut = np.asarray(gb.mu), np.asarray(gb.mu_t)
@@ -125,19 +161,16 @@ def batch_sensitivities(result: BatchResult) -> BatchSensitivities:
     R = result.frames  # (B, N, 3, 3)
     off = np.array(st.offsets)
     cols = off[:, None] + np.arange(3)[None, :]  # (N, 3) columns of each contact's force
-    Gc = np.take(gG, cols.ravel(), axis=2).reshape(B, 6, N, 3).transpose(0, 2, 1, 3)  # (B, N, 6, 3)
-    Gf, Gm = Gc[:, :, :3], Gc[:, :, 3:]  # rows a, columns c
-    # d value / d r_i[j] = sum_ac Gm[a, c] (e_j x R[:, c])_a
-    T = np.matmul(Gm, R.transpose(0, 1, 3, 2)).reshape(B * N, 9)  # sum_c Gm[a, c] R[b, c]
-    pos = (T @ _SKEW.reshape(3, 9).T).reshape(B, N, 3)
-    # d value / d n_i[j] = sum Gf . dR_j + sum_c Gm[:, c] . (r x dR_j[:, c]) (+ the torsion column)
-    dR = frame_derivatives(nrm_in.reshape(B * N, 3)).reshape(B, N, 3, 3, 3)
-    W = Gf + np.cross(Gm, pos_in[:, :, :, None], axisa=2, axisb=2, axisc=2)
-    nrm = np.matmul(dR.reshape(B * N, 3, 9), W.reshape(B * N, 9, 1)).reshape(B, N, 3)
+    xl = np.take(x, cols.ravel(), axis=1).reshape(B, N, 3)
+    lf, lm = sign * z[:, None, :3], sign * z[:, None, 3:6]  # (B, 1, 3)
+    f_w = np.einsum("bnac,bnc->bna", R, xl)
+    pos = _cross(f_w, lm)
+    u = lf + _cross(lm, pos_in)  # (B, N, 3)
+    nrm = frame_gradient(nrm_in.reshape(B * N, 3), u.reshape(B * N, 3), xl.reshape(B * N, 3)).reshape(B, N, 3)
     tor = np.array([m.has_torsion for m in st.models])
     if tor.any():
         ti = np.flatnonzero(tor)
-        nrm[:, ti] += gG[:, 3:, off[ti] + 3].transpose(0, 2, 1)
+        nrm[:, ti] += lm * x[:, off[ti] + 3, None]
     nrm -= np.einsum("nkj,nkj->nk", nrm, nrm_in)[:, :, None] * nrm_in
     with np.errstate(divide="ignore", invalid="ignore"):
         dmu = mu_g - np.where(mu > 0, imu_g / np.where(mu > 0, mu, 1.0) ** 2, 0.0)
@@ -150,11 +183,10 @@ def batch_sensitivities(result: BatchResult) -> BatchSensitivities:
     fmin = g_b[:, 6 : 6 + N]
     fmax = np.where(np.array(st.upper)[None, :], g_b[:, 6 + N : 6 + 2 * N], 0.0)
     # strict complementarity per row (as sensitivities checks it)
-    s = b.copy()
-    rows_order = np.argsort(prog.rows, kind="stable")
-    rr = prog.rows[rows_order]
+    s = b.copy()  # the cone rows' slacks (the equilibrium rows are not checked)
+    rr = prog.rows[cone]
     rstarts = np.flatnonzero(np.r_[True, rr[1:] != rr[:-1]])
-    ax = np.take(A_vals, rows_order, axis=1) * np.take(x, prog.cols[rows_order], axis=1)
+    ax = np.take(A_vals, cone, axis=1) * np.take(x, prog.cols[cone], axis=1)
     s[:, rr[rstarts]] -= np.add.reduceat(ax, rstarts, axis=1)
     strict = np.ones(B, bool)
     r = 0
