@@ -136,7 +136,12 @@ def _main(argv: Sequence[str] | None) -> int:
     ps.add_argument("--json", action="store_true", help="print the result as JSON")
     sub.add_parser("backends", help="list the backends and whether they are installed")
     sy = sub.add_parser("synthesize", help="place contacts on an object to maximise the friction margin")
-    sy.add_argument("--object", required=True, help="cylinder:d=D,h=H or sphere:d=D [m]")
+    sy.add_argument(
+        "--object",
+        required=True,
+        help="cylinder:d=D,h=H, sphere:d=D, box:x=..,y=..,z=.., superquadric:a=..,b=..,c=..[,e1=..,e2=..] [m] "
+        "or mesh:file=PATH[,scale=S]",
+    )
     sy.add_argument("--contacts", type=int, default=4, help="number of contacts (2-12)")
     sy.add_argument("--load", default="", help="fx=..,fy=..,fz=.. [N], mx=..,my=..,mz=.. [N m]")
     sy.add_argument("--mu", type=float, default=0.5)

@@ -9,23 +9,28 @@ in a box (:attr:`Surface.bounds`); the object's reference point is its centre (t
 * :class:`SphereSurface` -- diameter ``d``: ``u = (longitude, latitude)`` [rad] (the poles
   excluded, where the parametrisation is singular);
 * :class:`SuperquadricSurface` -- half-axes ``a, b, c`` and shape exponents: ellipsoids,
-  and boxes with rounded edges.
+  and boxes with rounded edges;
+* :class:`MeshSurface` -- a triangle mesh (STL, OBJ, PLY, ... read by trimesh, the ``mesh``
+  extra), star-shaped about its centroid: ``u = (longitude, latitude)`` of the ray from the
+  centroid, the point where it leaves the mesh and that face's normal.
 
 :func:`parse_surface` reads the command-line forms ``cylinder:d=0.075,h=0.1``,
-``sphere:d=0.06``, ``box:x=0.05,y=0.04,z=0.06`` and ``superquadric:a=..,b=..,c=..,e1=..,e2=..``.
+``sphere:d=0.06``, ``box:x=0.05,y=0.04,z=0.06``, ``superquadric:a=..,b=..,c=..,e1=..,e2=..``
+and ``mesh:file=PATH[,scale=0.001]``.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ParameterError
+from .errors import MissingExtraError, ParameterError
 
-__all__ = ["CylinderSurface", "SphereSurface", "SuperquadricSurface", "Surface", "parse_surface"]
+__all__ = ["CylinderSurface", "MeshSurface", "SphereSurface", "SuperquadricSurface", "Surface", "parse_surface"]
 
 F = NDArray[np.float64]
 
@@ -103,11 +108,8 @@ class SphereSurface(Surface):
 
     def point(self, u: F) -> tuple[F, F, F, F]:
         """Point, inward normal and derivatives at ``u = (longitude, latitude)``."""
-        a, b = float(u[0]), float(u[1])
         r = 0.5 * self.diameter
-        ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
-        e = np.array([cb * ca, cb * sa, sb])
-        de = np.array([[-cb * sa, -sb * ca], [cb * ca, -sb * sa], [0.0, cb]])
+        e, de = _direction(u)
         return r * e, -e, r * de, -de
 
     def describe(self) -> str:
@@ -195,9 +197,182 @@ class SuperquadricSurface(Surface):
         )
 
 
+def _direction(u: F) -> tuple[F, F]:
+    """Return the unit direction at ``u = (longitude, latitude)`` and its derivative (3, 2)."""
+    a, b = float(u[0]), float(u[1])
+    ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
+    e = np.array([cb * ca, cb * sa, sb])
+    de = np.array([[-cb * sa, -sb * ca], [cb * ca, -sb * sa], [0.0, cb]])
+    return e, de
+
+
+def _corner_normals(faces: NDArray[np.int64], nrm: F, cos_crease: float) -> F:
+    """Return each face corner's normal (T, 3 corners, 3): the mean of the faces around its vertex within the crease.
+
+    ``nrm`` are the faces' unit normals; neighbours count equally (a regular mesh's faces
+    around a vertex have similar areas).
+    """
+    T = faces.shape[0]
+    cv = faces.ravel()  # vertex of each corner
+    cf = np.repeat(np.arange(T), 3)  # face of each corner
+    order = np.argsort(cv, kind="stable")
+    sv, sf = cv[order], cf[order]
+    starts = np.flatnonzero(np.r_[True, sv[1:] != sv[:-1]])
+    ends = np.r_[starts[1:], sv.size]
+    out = np.zeros((T * 3, 3))
+    for s0, s1 in zip(starts.tolist(), ends.tolist()):
+        fs = sf[s0:s1]  # faces around this vertex
+        N = nrm[fs]  # (d, 3) unit normals
+        W = (N @ N.T) >= cos_crease  # (d, d): which neighbours each face averages with
+        M = W.astype(float) @ N
+        M /= np.linalg.norm(M, axis=1, keepdims=True)
+        out[order[s0:s1]] = M
+    return out.reshape(T, 3, 3)
+
+
+@dataclass(frozen=True, eq=False)
+class MeshSurface(Surface):
+    """A closed triangle mesh, star-shaped about its centroid (moved to the origin).
+
+    ``u = (longitude, latitude)`` [rad] gives the ray ``c + t e(u)`` from the centroid; the point
+    is where the ray leaves the mesh (the farthest crossing); ``dp/du`` is the ray-plane
+    intersection's derivative. The normal is smooth where the object is: each face corner
+    carries the mean normal of the faces around its vertex that lie within
+    ``crease`` degrees of the face (so a faceted sphere gets a continuous normal field and a
+    box keeps its flat faces and sharp edges), interpolated with the point's barycentric
+    coordinates (Phong normals) and normalised, with its exact derivative. Rays are cast
+    against every face at once (Moller-Trumbore in numpy: about 0.1 ms per point for 10 000
+    faces).
+
+    Parameters
+    ----------
+    vertices : array_like, shape (V, 3)
+        Vertex positions [m] (already scaled).
+    faces : array_like of int, shape (T, 3)
+        Triangles, counter-clockwise seen from outside (outward normals).
+    name : str
+        What :meth:`describe` calls it (e.g. the file name).
+    crease : float
+        Faces meeting at a larger angle [deg] keep separate normals (a sharp edge).
+    """
+
+    vertices: F
+    faces: NDArray[np.int64]
+    name: str = "mesh"
+    crease: float = 30.0
+
+    def __post_init__(self) -> None:
+        v = np.asarray(self.vertices, dtype=float)
+        f = np.asarray(self.faces)
+        if v.ndim != 2 or v.shape[1] != 3 or v.shape[0] < 4 or not np.isfinite(v).all():
+            raise ParameterError("mesh vertices", v.shape, "(V >= 4, 3) finite coordinates [m]")
+        if f.ndim != 2 or f.shape[1] != 3 or f.shape[0] < 4 or f.min() < 0 or f.max() >= v.shape[0]:
+            raise ParameterError("mesh faces", f.shape, "(T >= 4, 3) vertex indices")
+        a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+        cross = np.cross(b - a, c - a)
+        volume = float(np.einsum("ti,ti->t", a, cross).sum() / 6.0)
+        if not volume > 0:
+            raise ParameterError("mesh", self.name, "a closed mesh with outward (counter-clockwise) faces")
+        # centroid of the solid (signed tetrahedra from the origin)
+        centroid = (np.einsum("ti,ti->t", a, cross)[:, None] * (a + b + c)).sum(0) / (24.0 * volume)
+        v = v - centroid
+        extent = float(np.abs(v).max())
+        if not 1e-4 <= extent <= 10.0:
+            raise ParameterError("mesh size", extent, "half-extent in [0.1 mm, 10 m]: check the scale")
+        object.__setattr__(self, "vertices", v)
+        object.__setattr__(self, "faces", f.astype(np.int64))
+        a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+        nrm = np.cross(b - a, c - a)
+        object.__setattr__(self, "_tri", (a, b - a, c - a, nrm / np.linalg.norm(nrm, axis=1, keepdims=True)))
+        # star-shaped about the centroid: every face seen from it from the outside
+        if np.any(np.einsum("ti,ti->t", a, nrm) <= 0):
+            raise ParameterError("mesh", self.name, "star-shaped about its centroid (every face facing away from it)")
+        unit = self._tri[3]  # type: ignore[attr-defined]
+        object.__setattr__(self, "_corners", _corner_normals(f, unit, math.cos(math.radians(float(self.crease)))))
+
+    def bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Longitude in ``[-2 pi, 2 pi]``, latitude within 80 degrees of the equator."""
+        return ((-2 * math.pi, 2 * math.pi), (-math.radians(80), math.radians(80)))
+
+    def _hit(self, e: F) -> tuple[float, int]:
+        """Distance and face where the ray from the centroid along ``e`` leaves the mesh."""
+        a, e1, e2, _ = self._tri  # type: ignore[attr-defined]
+        h = np.cross(e, e2)
+        det = np.einsum("ti,ti->t", e1, h)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+            sv = -a
+            bu = inv * np.einsum("ti,ti->t", sv, h)
+            q = np.cross(sv, e1)
+            bv = inv * (q @ e)
+            t = inv * np.einsum("ti,ti->t", e2, q)
+            eps = 1e-9
+            ok = (np.abs(det) > 1e-18) & (bu >= -eps) & (bv >= -eps) & (bu + bv <= 1 + eps) & (t > 0)
+        if not ok.any():  # pragma: no cover - a closed mesh around the centroid is always hit
+            raise ParameterError("mesh", self.name, "closed around its centroid (a ray found no face)")
+        j = int(np.flatnonzero(ok)[np.argmax(t[ok])])
+        return float(t[j]), j
+
+    def point(self, u: F) -> tuple[F, F, F, F]:
+        """Point, inward normal and derivatives at ``u = (longitude, latitude)``."""
+        e, de = _direction(u)
+        t, j = self._hit(e)
+        a, e1, e2, nrm = self._tri  # type: ignore[attr-defined]
+        nf = nrm[j]
+        p = t * e
+        # on the plane nf . p = nf . a: t = (nf . a) / (nf . e), dt = -t (nf . de) / (nf . e)
+        dt = -t * (nf @ de) / (nf @ e)
+        dp = t * de + np.outer(e, dt)
+        # barycentric coordinates of p on face j (linear in p) and the Phong normal
+        E = np.column_stack([e1[j], e2[j]])  # (3, 2)
+        Einv = np.linalg.pinv(E)  # (2, 3): (b1, b2) = Einv (p - a)
+        b12 = Einv @ (p - a[j])
+        b = np.array([1.0 - b12.sum(), b12[0], b12[1]])
+        db12 = Einv @ dp  # (2, 2)
+        db = np.vstack([-db12.sum(0), db12])  # (3 corners, 2)
+        C = self._corners[j]  # type: ignore[attr-defined]  # (3 corners, 3)
+        m = b @ C
+        mn = float(np.linalg.norm(m))
+        n = m / mn
+        dm = C.T @ db  # (3, 2)
+        dn = (dm - np.outer(n, n @ dm)) / mn
+        return p, -n, dp, -dn
+
+    def describe(self) -> str:
+        """One-line description."""
+        ext = 2e3 * np.abs(self.vertices).max(0)
+        return f"mesh {self.name} ({len(self.faces)} faces, about {ext[0]:.0f} x {ext[1]:.0f} x {ext[2]:.0f} mm)"
+
+    @classmethod
+    def from_file(cls, path: str, scale: float = 1.0) -> MeshSurface:
+        """Read a mesh file with trimesh (the ``mesh`` extra); ``scale`` converts its units to metres."""
+        from pathlib import Path
+
+        try:
+            import trimesh
+        except ImportError:
+            raise MissingExtraError("trimesh", "mesh", "triangle-mesh surfaces") from None
+        if not Path(path).is_file():
+            raise ParameterError("mesh file", path, "an existing mesh file (STL, OBJ, PLY, ...)")
+        try:
+            s = float(scale)
+        except (TypeError, ValueError, OverflowError):
+            raise ParameterError("mesh scale", scale, "a factor to metres in (0, 1000]") from None
+        if not (math.isfinite(s) and 0 < s <= 1000):
+            raise ParameterError("mesh scale", scale, "a factor to metres in (0, 1000]")
+        try:
+            mesh: Any = trimesh.load(path, force="mesh")
+        except Exception as exc:  # trimesh raises many kinds on unreadable files
+            raise ParameterError("mesh file", path, f"a mesh trimesh can read ({type(exc).__name__})") from None
+        if not hasattr(mesh, "faces") or len(mesh.faces) < 4:
+            raise ParameterError("mesh file", path, "a triangle mesh with at least 4 faces")
+        return cls(np.asarray(mesh.vertices, dtype=np.float64) * s, np.asarray(mesh.faces), Path(path).name)
+
+
 def parse_surface(spec: str) -> Surface:
     """Read ``cylinder:d=0.075,h=0.1``, ``sphere:d=0.06``, ``box:x=0.05,y=0.04,z=0.06`` (edge
-    lengths) or ``superquadric:a=..,b=..,c=..,e1=..,e2=..`` (half-axes; metres).
+    lengths), ``superquadric:a=..,b=..,c=..,e1=..,e2=..`` (half-axes; metres) or
+    ``mesh:file=PATH[,scale=0.001]`` (a mesh file and the factor to metres).
     """  # noqa: D205
     kind, _, rest = str(spec).partition(":")
     fields: dict[str, str] = {}
@@ -224,4 +399,10 @@ def parse_surface(spec: str) -> Surface:
             raise ParameterError("object", spec, "superquadric:a=..,b=..,c=..[,e1=..,e2=..] [m]")
         vals: dict[str, object] = {"e1": 1.0, "e2": 1.0, **fields}
         return SuperquadricSurface(**vals)  # type: ignore[arg-type]  # checked in __post_init__
-    raise ParameterError("object", spec, "cylinder:d=..,h=.., sphere:d=.., box:x=..,y=..,z=.. or superquadric:...")
+    if kind == "mesh":
+        if not {"file"} <= set(fields) <= {"file", "scale"}:
+            raise ParameterError("object", spec, "mesh:file=PATH[,scale=FACTOR to metres]")
+        return MeshSurface.from_file(fields["file"], fields.get("scale", 1.0))  # type: ignore[arg-type]
+    raise ParameterError(
+        "object", spec, "cylinder:d=..,h=.., sphere:d=.., box:x=..,y=..,z=.., superquadric:... or mesh:file=.."
+    )

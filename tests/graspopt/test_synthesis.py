@@ -79,9 +79,14 @@ def test_bad_requests_are_typed_errors():
         parse_surface("cylinder:d=0.05")
 
 
-def test_cli_writes_a_problem_graspopt_solve_reads(tmp_path):
+@pytest.mark.parametrize("mesh", [False, True])
+def test_cli_writes_a_problem_graspopt_solve_reads(tmp_path, mesh):
     out = tmp_path / "grasp.json"
-    cmd = [sys.executable, "-m", "graspopt", "synthesize", "--object", "cylinder:d=0.075,h=0.1", "--contacts", "3",
+    obj = "cylinder:d=0.075,h=0.1"
+    if mesh:
+        trimesh = pytest.importorskip("trimesh")
+        obj = "mesh:file=" + _mesh_file(tmp_path, trimesh.creation.cylinder(radius=37.5, height=100.0)) + ",scale=0.001"
+    cmd = [sys.executable, "-m", "graspopt", "synthesize", "--object", obj, "--contacts", "3",
            "--load", "fz=-1,mz=0.002", "--starts", "2", "--out", str(out)]  # fmt: skip
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
@@ -124,3 +129,63 @@ def test_box_and_superquadric_surfaces():
     assert res.solution.ok and res.margin > 0
     with pytest.raises(go.ParameterError, match="e1"):
         parse_surface("superquadric:a=0.02,b=0.03,c=0.04,e1=5")
+
+
+def _mesh_file(tmp_path, mesh, name="obj.stl"):
+    path = tmp_path / name
+    mesh.export(path)
+    return str(path)
+
+
+def test_mesh_surface_points_derivatives_and_errors(tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    from graspopt.surfaces import MeshSurface
+
+    # a box in millimetres, moved off the origin: the surface centres it and scales to metres
+    box = trimesh.creation.box(extents=(50.0, 40.0, 60.0))
+    box.apply_translation((100.0, -20.0, 5.0))
+    surf = parse_surface(f"mesh:file={_mesh_file(tmp_path, box)},scale=0.001")
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        u = np.array([rng.uniform(-3, 3), rng.uniform(-1.2, 1.2)])
+        p, n, dp, dn = surf.point(u)
+        assert np.all(np.abs(p) <= [0.025 + 1e-12, 0.02 + 1e-12, 0.03 + 1e-12])  # on the centred box
+        assert np.isclose(np.abs(p / [0.025, 0.02, 0.03]).max(), 1.0)  # on a face
+        assert abs(np.linalg.norm(n) - 1) < 1e-12 and n @ p < 0 and np.count_nonzero(np.abs(n) > 1e-9) == 1
+        h = 1e-7
+        for j in range(2):
+            e = np.eye(2)[j] * h
+            pp, pn = surf.point(u + e)[0], surf.point(u - e)[0]
+            if np.allclose(surf.point(u + e)[1], n) and np.allclose(surf.point(u - e)[1], n):  # same face
+                np.testing.assert_allclose((pp - pn) / (2 * h), dp[:, j], atol=1e-6)
+        assert not np.any(dn)
+    # errors: one line each, typed
+    with pytest.raises(go.ParameterError, match="mesh file"):
+        parse_surface(f"mesh:file={tmp_path / 'missing.stl'}")
+    with pytest.raises(go.ParameterError, match="object"):
+        parse_surface("mesh:path=x.stl")
+    (tmp_path / "junk.stl").write_text("not a mesh")
+    with pytest.raises(go.ParameterError, match="mesh"):
+        parse_surface(f"mesh:file={tmp_path / 'junk.stl'}")
+    with pytest.raises(go.ParameterError, match="mesh size"):
+        parse_surface(f"mesh:file={_mesh_file(tmp_path, box)},scale=1000")
+    torus = trimesh.creation.torus(major_radius=0.04, minor_radius=0.01)
+    with pytest.raises(go.ParameterError, match="star-shaped"):
+        MeshSurface(torus.vertices, torus.faces, "torus")
+    flipped = trimesh.creation.box(extents=(0.05, 0.04, 0.06))
+    with pytest.raises(go.ParameterError, match="outward"):
+        MeshSurface(flipped.vertices, flipped.faces[:, ::-1], "inside-out")
+
+
+def test_synthesis_on_a_mesh_sphere_comes_close_to_the_analytic_sphere():
+    trimesh = pytest.importorskip("trimesh")
+    from graspopt.surfaces import MeshSurface
+
+    m = trimesh.creation.icosphere(subdivisions=3, radius=0.03)
+    load = {"f_ext": [0, 0, -1.0], "m_ext": [0, 0, 0.002]}
+    exact = synthesize(SphereSurface(0.06), 4, load, starts=3, seed=0)
+    mesh = synthesize(MeshSurface(m.vertices, m.faces, "icosphere"), 4, load, starts=3, seed=0)
+    assert mesh.solution.ok
+    # 1280 faces with Phong normals: within 5 % of the smooth sphere's margin (measured +0.3 %;
+    # with the faces' own normals the search stalled 17 % below)
+    assert 0.95 * exact.margin <= mesh.margin <= 1.05 * exact.margin

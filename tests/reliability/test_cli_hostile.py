@@ -88,6 +88,9 @@ GRASPOPT = [
     ["synthesize", "--object", "cylinder:d=0.05,h=0.1", "--out", "afile"],
     ["synthesize", "--object", "cylinder:d=0.05,h=0.1", "--hand", "nofile.toml", "--out", "g.json"],
     ["synthesize", "--object", "cylinder:d=0.05,h=0.1", "--hand", "prob.txt", "--out", "g.json"],
+    ["synthesize", "--object", "mesh:file=missing.stl", "--out", "g.json"],
+    ["synthesize", "--object", "mesh:file=prob.txt", "--out", "g.json"],
+    ["synthesize", "--object", "mesh:file=prob.txt,scale=-1", "--out", "g.json"],
 ]
 SIM2D = [
     ["run", "--diameter-mm", "150"],
