@@ -2,9 +2,11 @@
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 import graspopt as go
-from tests.graspopt.helpers import random_feasible
+from tests.graspopt.helpers import interior_forces, random_contacts, random_feasible
 
 TIGHT = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}
 H = 1e-6
@@ -84,3 +86,57 @@ def test_refused_where_no_conic_dual_or_not_optimal():
     bad = go.GraspProblem(p.contacts[:1], f_ext=[0, 0, -1.0])
     with pytest.raises(go.ParameterError, match="optimal"):
         go.sensitivities(go.solve(bad, backend="clarabel"))
+
+
+OBJECTIVES = [go.Objective.min_normal(), go.Objective.min_squared(), go.Objective.max_margin(8.0)]
+
+
+@settings(max_examples=8, deadline=None, derandomize=True)
+@given(
+    seed=st.integers(0, 2**20),
+    model=st.sampled_from(["point", "soft_linear", "soft_elliptic"]),
+    objective=st.sampled_from(OBJECTIVES),
+)
+def test_every_gradient_group_matches_finite_differences(seed, model, objective):
+    """Random problems, every parameter group (bounds included), scaled error <= 2e-3.
+
+    Where the value has a kink (an active-set change within the step), the reported gradient
+    must lie between the one-sided slopes instead.
+    """
+    pytest.importorskip("clarabel")
+    rng = np.random.default_rng(seed)
+    cs = list(random_contacts(rng, 4, model))
+    cs[1] = go.Contact(cs[1].position, cs[1].normal, cs[1].mu, cs[1].model, cs[1].mu_t, 0.05, 50.0)  # bounds
+    probe = go.GraspProblem(tuple(cs))
+    w = probe.grasp_matrix() @ interior_forces(rng, cs)
+    p = go.GraspProblem(tuple(cs), f_ext=-w[:3], m_ext=-w[3:], objective=objective)
+    sol = go.solve(p, backend="clarabel", **TIGHT)
+    assume(sol.ok)
+    g = go.sensitivities(sol)
+    i, j = int(rng.integers(0, 4)), int(rng.integers(0, 3))
+    e = np.eye(3)[j]
+    c = p.contacts[i]
+    t_axis = np.cross(c.normal, [0.0, 0.0, 1.0])
+    t_axis /= np.linalg.norm(t_axis)
+    cases = [
+        (lambda t: rebuild(p, f_ext=p.f_ext + t * e), g.f_ext[j]),
+        (lambda t: rebuild(p, m_ext=p.m_ext + t * e), g.m_ext[j]),
+        (lambda t: rebuild(p, r_ext=p.r_ext + t * e), g.r_ext[j]),
+        (lambda t: rebuild(p, i, position=c.position + t * e), g.positions[i, j]),
+        (lambda t: rebuild(p, i, normal=c.normal * np.cos(t) + t_axis * np.sin(t)), g.normals[i] @ t_axis),
+        (lambda t: rebuild(p, i, mu=c.mu + t), g.mu[i]),
+        (lambda t: rebuild(p, 1, f_min=0.05 + t), g.f_min[1]),
+        (lambda t: rebuild(p, 1, f_max=50.0 + t), g.f_max[1]),
+    ]
+    if model != "point":
+        cases.append((lambda t: rebuild(p, i, mu_t=c.mu_t + t), g.mu_t[i]))
+    for make, ana in cases:
+        v0 = value(make(0.0))
+        ok = False
+        for h in (1e-6, 1e-5, 1e-4):
+            fwd, bwd = (value(make(h)) - v0) / h, (v0 - value(make(-h))) / h
+            tol = 2e-3 * (1.0 + abs(ana))
+            if abs(0.5 * (fwd + bwd) - ana) <= tol or min(fwd, bwd) - tol <= ana <= max(fwd, bwd) + tol:
+                ok = True
+                break
+        assert ok, (make, ana, fwd, bwd)
