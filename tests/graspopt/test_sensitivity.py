@@ -98,10 +98,10 @@ OBJECTIVES = [go.Objective.min_normal(), go.Objective.min_squared(), go.Objectiv
     objective=st.sampled_from(OBJECTIVES),
 )
 def test_every_gradient_group_matches_finite_differences(seed, model, objective):
-    """Random problems, every parameter group (bounds included), scaled error <= 2e-3.
+    """Random problems, every parameter group (bounds included): best of three central differences within 2e-3.
 
-    Where the value has a kink (an active-set change within the step), the reported gradient
-    must lie between the one-sided slopes instead.
+    (Several steps: the solver's values carry about 1e-10 of noise, so small steps are noisy,
+    and a nearby active-set change spoils large ones.)
     """
     pytest.importorskip("clarabel")
     rng = np.random.default_rng(seed)
@@ -130,13 +130,6 @@ def test_every_gradient_group_matches_finite_differences(seed, model, objective)
     ]
     if model != "point":
         cases.append((lambda t: rebuild(p, i, mu_t=c.mu_t + t), g.mu_t[i]))
-    for make, ana in cases:
-        v0 = value(make(0.0))
-        ok = False
-        for h in (1e-6, 1e-5, 1e-4):
-            fwd, bwd = (value(make(h)) - v0) / h, (v0 - value(make(-h))) / h
-            tol = 2e-3 * (1.0 + abs(ana))
-            if abs(0.5 * (fwd + bwd) - ana) <= tol or min(fwd, bwd) - tol <= ana <= max(fwd, bwd) + tol:
-                ok = True
-                break
-        assert ok, (make, ana, fwd, bwd)
+    for k, (make, ana) in enumerate(cases):
+        errs = [abs((value(make(h)) - value(make(-h))) / (2 * h) - ana) / (1.0 + abs(ana)) for h in (1e-6, 1e-5, 1e-4)]
+        assert min(errs) <= 2e-3, (k, ana, errs)
