@@ -2,10 +2,12 @@
 
 Parameters: the feedback gain ``k_s`` [1/rad], the Eq 12 gain ``k_w`` [rad/s per unit of y],
 the back-motion speed [rad/s], the approach stand-off [m] and the unreported hand dimensions the
-joint geometry hinges on: base radius, base height, proximal and distal link lengths [m] (``l1``
-and the joint limits stay those of ``graspopt.hand.DEFAULT_GEOMETRY``). One parameter set serves
-both diameters. Each evaluation runs two 60 s episodes through the compiled closed loop (about
-15 ms), so the whole calibration takes about half a minute.
+joint geometry hinges on: base radius, base height and the three link lengths [m] (the joint
+limits stay the paper's, those of ``graspopt.hand.DEFAULT_GEOMETRY``), see :data:`SPACE`. One
+parameter set serves both diameters. Each evaluation runs two 50 s episodes (20 s warm-up, the
+reproduction's 30 s window) through the compiled closed loop (about 20-40 ms); the default
+budget (six starts of 30 generations, six polishes of up to 2500 evaluations) takes about
+20 minutes on two cores.
 
 Objective: the largest relative error of the eight figures of docs/paper_readings.md §6 (cycle, contact period,
 non-contact period and rotation per cycle, for 50 mm and 75 mm together), measured on steady
@@ -26,7 +28,7 @@ rise in a rotation is below ``R`` of its swing while holding.
 Robustness: each calibrated parameter is moved on its own, controller parameters by -/+10 % and
 hand dimensions by -/+5 %, and the worst error over the eight figures is reported.
 
-Usage: ``python experiments/calibrate.py [--quick] [--starts 5] [--robust] [--out FILE.toml]``
+Usage: ``python experiments/calibrate.py [--quick] [--starts 6] [--generations 30] [--robust] [--out FILE.toml]``
 """
 
 from __future__ import annotations
@@ -52,39 +54,47 @@ from sim2d.paper import targets
 ROOT = Path(__file__).resolve().parent.parent
 TARGETS = targets()  # docs/paper_readings.md §6: cycle, contact, non-contact [s], rotation per cycle [rad]
 NAMES = ("cycle", "contact period", "non-contact period", "rotation per cycle")
-PARAMS = ("k_s", "k_w", "back_speed", "approach_distance", "base_radius", "base_height", "l2", "l3")
-BOUNDS = [
-    (2.0, 60.0),
-    (0.02, 0.12),
-    (0.2, 2.0),
-    (0.002, 0.010),
-    (0.060, 0.095),
-    (0.040, 0.100),
-    (0.030, 0.070),
-    (0.030, 0.070),
-]
+#: the calibrated parameters and their search bounds: Scenario fields [SI units], then hand
+#: dimensions [m] (prefixed ``hand.``)
+SPACE: dict[str, tuple[float, float]] = {
+    "k_s": (2.0, 60.0),
+    "k_w": (0.02, 0.12),
+    "back_speed": (0.2, 2.0),
+    "approach_distance": (0.002, 0.010),
+    "hand.base_radius": (0.060, 0.095),
+    "hand.base_height": (0.040, 0.110),
+    "hand.l1": (0.010, 0.035),
+    "hand.l2": (0.030, 0.080),
+    "hand.l3": (0.025, 0.070),
+}
+PARAMS = tuple(k.removeprefix("hand.") for k in SPACE)
+BOUNDS = list(SPACE.values())
 #: penalty weight of the paper's qualitative claims (see :func:`claims`)
 CLAIM_WEIGHT = 0.5
-WARMUP, DURATION = 20.0, 40.0
+WARMUP, DURATION = 20.0, 30.0  # the reproduction's window: what is fitted is what is reported
 
 
 def hand_of(x: np.ndarray) -> Any:
-    return replace(DEFAULT_GEOMETRY, base_radius=float(x[4]), base_height=float(x[5]), l2=float(x[6]), l3=float(x[7]))
+    """Return the hand of parameter vector ``x`` (the ``hand.`` entries of :data:`SPACE`)."""
+    dims = {k[5:]: float(v) for k, v in zip(SPACE, x) if k.startswith("hand.")}
+    return replace(DEFAULT_GEOMETRY, **dims)
 
 
 def scenario(x: np.ndarray, diameter: float, **kw: float) -> Scenario:
-    ks, kw_, bs, ad = (float(v) for v in x[:4])
-    hand = hand_of(x)
+    """Return the scenario of parameter vector ``x`` for one cylinder ``diameter`` [m]."""
+    fields = {k: float(v) for k, v in zip(SPACE, x) if not k.startswith("hand.")}
     return Scenario(
         diameter=diameter,
-        k_s=ks,
-        k_w=kw_,
-        back_speed=bs,
-        approach_distance=ad,
-        hand=hand,
+        hand=hand_of(x),
         warmup=kw.get("warmup", WARMUP),
         duration=kw.get("duration", DURATION),
+        **fields,
     )
+
+
+def vector_of(sc: Scenario) -> list[float]:
+    """Return the parameter vector of scenario ``sc`` (the inverse of :func:`scenario`)."""
+    return [float(getattr(sc.hand, k[5:]) if k.startswith("hand.") else getattr(sc, k)) for k in SPACE]
 
 
 _CLAIMS: dict[tuple[float, ...], float] = {}
@@ -151,7 +161,7 @@ def objective(x: np.ndarray) -> float:
 
 #: one-at-a-time perturbations of the robustness table and the robust objective: controller
 #: parameters by +-10 %, hand dimensions by +-5 %
-CONTROLLER = ("k_s", "k_w", "back_speed", "approach_distance")
+CONTROLLER = tuple(k for k in PARAMS if k in SPACE)  # the Scenario fields, not the hand
 PERTURB = {p: (0.10 if p in CONTROLLER else 0.05) for p in PARAMS}
 
 
@@ -239,10 +249,12 @@ def _main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="small search budget")
     ap.add_argument("--out", default=str(ROOT / "sim2d" / "data" / "default_scenario.toml"))
     ap.add_argument("--seed", type=int, default=7, help="first seed; start k uses seed + k")
-    ap.add_argument("--starts", type=int, default=5, help="independent differential-evolution starts")
+    ap.add_argument("--starts", type=int, default=6, help="independent differential-evolution starts")
     ap.add_argument("--workers", type=int, default=2, help="processes")
-    ap.add_argument("--polish", type=int, default=2, help="best starts polished by Nelder-Mead")
-    ap.add_argument("--polish-evals", type=int, default=400, help="Nelder-Mead evaluations per polished start")
+    ap.add_argument("--popsize", type=int, default=20, help="differential-evolution population per parameter")
+    ap.add_argument("--generations", type=int, default=30, help="differential-evolution generations per start")
+    ap.add_argument("--polish", type=int, default=6, help="best starts polished by Nelder-Mead")
+    ap.add_argument("--polish-evals", type=int, default=2500, help="Nelder-Mead evaluations per polished start")
     ap.add_argument(
         "--robust",
         action="store_true",
@@ -259,7 +271,13 @@ def _main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         check_output_file("--out", args.out, (".toml",))
-        for name, v, lo in (("--seed", args.seed, 0), ("--starts", args.starts, 1), ("--workers", args.workers, 1)):
+        for name, v, lo in (
+            ("--seed", args.seed, 0),
+            ("--starts", args.starts, 1),
+            ("--workers", args.workers, 1),
+            ("--popsize", args.popsize, 5),
+            ("--generations", args.generations, 1),
+        ):
             if v < lo:
                 raise ValueError(f"{name} {v}: must be an integer >= {lo}")
         if not 1 <= args.polish_evals <= 100_000:
@@ -271,16 +289,13 @@ def _main(argv: list[str] | None = None) -> int:
         x_from = None
         if args.start_from is not None:
             base = Scenario.from_toml(args.start_from)
-            x_from = [
-                base.k_s, base.k_w, base.back_speed, base.approach_distance,
-                base.hand.base_radius, base.hand.base_height, base.hand.l2, base.hand.l3,
-            ]  # fmt: skip
+            x_from = vector_of(base)
     except (SimError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     _set_min_rise(args.min_rise)
     t0 = time.time()
-    popsize, maxiter = (6, 4) if args.quick else (20, 14)
+    popsize, maxiter = (6, 4) if args.quick else (args.popsize, args.generations)
     maxfev = 20 if args.quick else args.polish_evals
     seeds = [args.seed + k for k in range(args.starts)]
     if x_from is not None:  # one start: the given scenario
@@ -331,7 +346,7 @@ def _main(argv: list[str] | None = None) -> int:
     for name in PARAMS:
         cells = ["cannot hold both cylinders" if w >= 10.0 else f"{100 * w:.1f} %" for w in robust[name]]
         print(f"  {name:18s} ({100 * PERTURB[name]:.0f} %): {cells[0]} / {cells[1]}")
-    sc = scenario(x, 0.050, warmup=WARMUP, duration=30.0)
+    sc = scenario(x, 0.050)
     import tomli_w
 
     data = sc.to_dict()

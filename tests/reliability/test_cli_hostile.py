@@ -93,7 +93,7 @@ GRASPOPT = [
     ["synthesize", "--object", "mesh:file=prob.txt,scale=-1", "--out", "g.json"],
 ]
 SIM2D = [
-    ["run", "--diameter-mm", "150"],
+    ["run", "--diameter-mm", "180"],
     ["run", "--diameter-mm", "abc"],
     ["run", "--diameter-mm", "1e400"],
     ["run", "--duration", "1e12"],
@@ -131,7 +131,7 @@ SWEEP = [
     [*GRID, "--set", "diameter_mm=abc", "--out", "o"],
     [*GRID, "--set", "seed=1.5", "--out", "o"],
     [*GRID, "--set", "seed=-1", "--out", "o"],
-    ["--grid", "diameter_mm=150", "--out", "o"],
+    ["--grid", "diameter_mm=180", "--out", "o"],
     ["--grid", "k_s=0:1:100000000000", "--out", "o"],
     ["--grid", "k_s=1:x:3", "--out", "o"],
     ["--grid", "speed=1,2", "--out", "o"],

@@ -54,11 +54,11 @@ def test_native_overflow_inside_the_iteration_is_not_solved():
 
 # --------------------------------------------------------------------------- reachability
 def test_scenario_refuses_objects_the_hand_cannot_grasp():
-    with pytest.raises(ScenarioError, match=r"diameter.*\d+\.\d to \d+\.\d mm"):
-        default_scenario(diameter=0.150)
     sc = default_scenario()
     lo, hi = graspable_diameters(sc.hand, sc.approach_distance)
-    assert lo <= 0.050 and 0.075 <= hi < 0.5 * 0.15 * 2
+    assert lo <= 0.050 and 0.075 <= hi < 0.2
+    with pytest.raises(ScenarioError, match=r"diameter.*\d+\.\d to \d+\.\d mm"):
+        default_scenario(diameter=hi + 0.01)
     default_scenario(diameter=hi)  # the edge of the range is accepted
     with pytest.raises(ScenarioError, match="diameter"):
         default_scenario(diameter=hi + 0.001)
