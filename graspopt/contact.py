@@ -205,6 +205,11 @@ class Contact:
         frame = tangent_basis(self.normal)
         frame.setflags(write=False)
         object.__setattr__(self, "_frame", frame)
+        # the numbers a batch gathers, packed once: frame (9, row-major), position (3), mu, mu_t,
+        # f_min, f_max (see graspopt.backends._conic.batch_values)
+        row = np.concatenate([frame.ravel(), self.position, [mu, mu_t, lo, hi]])
+        row.setflags(write=False)
+        object.__setattr__(self, "_row", row)
 
     def revalidated(self, where: str) -> Contact:
         """Re-run validation with field paths rooted at ``where`` (used by problem builders)."""

@@ -254,6 +254,22 @@ class GraspProblem:
             st = self.__dict__["_structure"] = self._make_structure()
         return st
 
+    @property
+    def _packed(self) -> NDArray[np.float64]:
+        """The numbers a batch gathers, in one row (computed once): each contact's packed row
+        (16 numbers, ``Contact._row``), then ``f_ext``, ``r_ext``, ``m_ext``, the normal budget and
+        the torsion weight (11 numbers).
+        """  # noqa: D205
+        row = self.__dict__.get("_packed_row")
+        if row is None:
+            obj = self.objective
+            row = np.concatenate(
+                [c._row for c in self.contacts] + [self.f_ext, self.r_ext, self.m_ext, [obj.normal_budget, obj.torsion_weight]]
+            )
+            row.setflags(write=False)
+            self.__dict__["_packed_row"] = row
+        return row
+
     def _make_structure(self) -> Structure:
         obj = self.objective
         models = tuple(c.model for c in self.contacts)
