@@ -12,7 +12,7 @@ from numba import njit
 
 from .settings import FASTMATH
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", no_cpython_wrapper=True)
 
 
 # ----------------------------------------------------------------------------------------
@@ -76,17 +76,21 @@ def nt_scaling(tag, s, z, nz, nn, soc_start, soc_dim, w, eta, lam, ok, tmp):  # 
         for j in range(r + 1, r + dd):
             for lane in range(L):
                 w[j, lane] = (s[j, lane] / ssc[lane] - z[j, lane] / zsc[lane]) / nzz[lane]
-    apply_w(tag, z, lam, nz, nn, soc_start, soc_dim, w, eta, False, tmp)
+    apply_w(tag, z, lam, nz, nn, soc_start, soc_dim, w, eta, 1.0, tmp)
 
 
 @_jit
-def apply_w(tag, v, out, nz, nn, soc_start, soc_dim, w, eta, inverse, tmp):  # noqa: D103
-    """Out = W v (or W^-1 v) on the cone rows."""
+def apply_w(tag, v, out, nz, nn, soc_start, soc_dim, w, eta, sg, tmp):  # noqa: D103
+    """Out = W v (``sg = 1.0``) or W^-1 v (``sg = -1.0``) on the cone rows.
+
+    (A float, not a bool: numba compiles a function once per *literal* bool or int argument,
+    and a float is never typed as a literal.)
+    """
     L = len(tag)
+    inverse = sg < 0.0
     for i in range(nz, nz + nn):
         for lane in range(L):
             out[i, lane] = v[i, lane] / w[i, lane] if inverse else v[i, lane] * w[i, lane]
-    sg = -1.0 if inverse else 1.0
     dot, f = tmp[0], tmp[1]
     for c in range(soc_start.size):
         r, dd = soc_start[c], soc_dim[c]

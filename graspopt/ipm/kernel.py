@@ -50,14 +50,15 @@ from .settings import (
     S_STEP_FRAC,
 )
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", no_cpython_wrapper=True)
+_entry = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 
 
 # ----------------------------------------------------------------------------------------
 # the solver
 
 
-@_jit
+@_entry
 def solve_batch(tag, st, batch, settings, out):
     """Solve ``batch`` (:class:`~.layout.Batch`) of structure ``st`` into ``out``; ``L = len(tag)`` lanes."""
     dims, soc_start, soc_dim, a_rows, a_cols, q = st.dims, st.soc_start, st.soc_dim, st.a_rows, st.a_cols, st.q
@@ -145,7 +146,7 @@ def solve_batch(tag, st, batch, settings, out):
     kkt = (n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta)
     tmp = np.zeros((4, L))
     work = (wv, res, corr, kv, nres, prev, tolv, tmp)
-    nxt = 0  # next problem to load
+    nxt = np.int64(0)  # next problem to load (not a literal 0: refill would compile twice)
 
     # start of every problem: x = 0, s = z = e (the cones' identity), tau = kappa = 1: there the
     # Nesterov-Todd scaling is the identity, so a new problem takes its first step in the pass
@@ -225,8 +226,8 @@ def solve_batch(tag, st, batch, settings, out):
                 for lane in range(L):
                     dkap[lane] = tau[lane] * kappa[lane] + dtau_a[lane] * dkappa_a[lane] - sigma[lane] * mu[lane]
                     sh[lane] = -sigma[lane] * mu[lane]
-                apply_w(tag, dsa, t1, nz, nn, soc_start, soc_dim, w, eta, True, tmp)
-                apply_w(tag, dza, t2, nz, nn, soc_start, soc_dim, w, eta, False, tmp)
+                apply_w(tag, dsa, t1, nz, nn, soc_start, soc_dim, w, eta, -1.0, tmp)
+                apply_w(tag, dza, t2, nz, nn, soc_start, soc_dim, w, eta, 1.0, tmp)
                 circ(tag, t1, t2, t3, nz, nn, soc_start, soc_dim, tmp)
                 circ(tag, lam, lam, t1, nz, nn, soc_start, soc_dim, tmp)
                 for r in range(nz, m):
@@ -234,7 +235,7 @@ def solve_batch(tag, st, batch, settings, out):
                         t1[r, lane] += t3[r, lane]
                 add_e(tag, t1, sh, nz, nn, soc_start)
                 inv_circ(tag, lam, t1, t2, nz, nn, soc_start, soc_dim, tmp)
-                apply_w(tag, t2, t3, nz, nn, soc_start, soc_dim, w, eta, False, tmp)
+                apply_w(tag, t2, t3, nz, nn, soc_start, soc_dim, w, eta, 1.0, tmp)
                 for r in range(nz):
                     for lane in range(L):
                         t3[r, lane] = 0.0

@@ -10,7 +10,7 @@ from .cones import apply_h
 from .ldl import ldl_solve
 from .settings import FASTMATH
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", no_cpython_wrapper=True)
 
 # ----------------------------------------------------------------------------------------
 # KKT assembly, multiply and refined solve

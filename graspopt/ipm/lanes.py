@@ -43,7 +43,7 @@ from .settings import (
 
 __all__ = ["finish", "refill", "residuals"]
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", no_cpython_wrapper=True)
 
 
 @_jit

@@ -9,7 +9,7 @@ from numba import njit
 
 from .settings import FASTMATH
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", no_cpython_wrapper=True)
 
 
 # ----------------------------------------------------------------------------------------
