@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 import graspopt as go
 import graspopt.batch_force_jacobian as bfj
 from graspopt.force_jacobian import GROUPS
+from tests.graspopt.test_batch_sensitivity import _batch as batch_of
 from tests.graspopt.test_force_jacobian import forces, perturbation
 
 #: batched vs one-problem: the batch eliminates the cone rows (Q = P + A' M A with M up to
@@ -17,16 +18,7 @@ AGREE = 1e-3
 
 
 def _batch(model, objective=None, B=10, seed=0, f_max=np.inf):
-    rng = np.random.default_rng(seed)
-    a = np.arange(4) * np.pi / 2 + rng.uniform(-0.4, 0.4, (B, 4))
-    pos = np.stack([0.03 * np.cos(a), 0.03 * np.sin(a), rng.uniform(-0.02, 0.02, (B, 4))], -1)
-    nrm = -np.stack([np.cos(a), np.sin(a), rng.uniform(-0.2, 0.2, (B, 4))], -1)
-    nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
-    return go.GraspBatch(
-        pos, nrm, mu=rng.uniform(0.4, 1.0, (B, 4)), models=model, mu_t=rng.uniform(0.002, 0.006, (B, 4)),
-        f_ext=rng.normal(0, 0.3, (B, 3)), r_ext=rng.normal(0, 0.01, (B, 3)), m_ext=rng.normal(0, 0.002, (B, 3)),
-        f_min=0.05, f_max=f_max, objective=objective or go.Objective.min_squared(),
-    )  # fmt: skip
+    return batch_of(model, objective or go.Objective.min_squared(), B=B, seed=seed, f_max=f_max)
 
 
 def _compare(res, name):

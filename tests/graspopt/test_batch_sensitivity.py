@@ -8,7 +8,7 @@ import graspopt as go
 FIELDS = ("positions", "normals", "mu", "mu_t", "f_min", "f_max", "f_ext", "r_ext", "m_ext")
 
 
-def _batch(model, objective, B=12, seed=0):
+def _batch(model, objective, B=12, seed=0, f_max=np.inf):
     rng = np.random.default_rng(seed)
     a = np.arange(4) * np.pi / 2 + rng.uniform(-0.4, 0.4, (B, 4))
     pos = np.stack([0.03 * np.cos(a), 0.03 * np.sin(a), rng.uniform(-0.02, 0.02, (B, 4))], -1)
@@ -17,7 +17,7 @@ def _batch(model, objective, B=12, seed=0):
     return go.GraspBatch(
         pos, nrm, mu=rng.uniform(0.4, 1.0, (B, 4)), models=model, mu_t=rng.uniform(0.002, 0.006, (B, 4)),
         f_ext=rng.normal(0, 0.3, (B, 3)), r_ext=rng.normal(0, 0.01, (B, 3)), m_ext=rng.normal(0, 0.002, (B, 3)),
-        f_min=0.05, objective=objective,
+        f_min=0.05, f_max=f_max, objective=objective,
     )  # fmt: skip
 
 
