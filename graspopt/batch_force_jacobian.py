@@ -25,6 +25,7 @@ whose data move them inconsistently is flagged, as in the one-problem path.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import TYPE_CHECKING
@@ -42,6 +43,8 @@ if TYPE_CHECKING:
     from .ipm.derivative import Blocks, Program
 
 __all__ = ["BatchForceJacobian", "batch_force_jacobian"]
+
+_log = logging.getLogger("graspopt")
 
 F = NDArray[np.float64]
 
@@ -246,6 +249,14 @@ def _compiled_rows(
     R_, P = len(rows), da_idx.shape[0]
     out = np.zeros((R_, N, 3, P))
     flags = np.zeros(R_, np.int64)
+    if not force_derivatives.signatures:  # first call in this process: compiled once per machine
+        from .backends.native import in_numba_cache
+
+        if not in_numba_cache(force_derivatives):
+            _log.warning(
+                "graspopt: compiling the batched derivative kernel once for this machine (about 10 s; "
+                "cached for later runs)"
+            )
     force_derivatives(blk, pr, rw, out, flags, STRICT_TOL)
     why = [""] * R_
     for j in np.flatnonzero(flags == 1).tolist():

@@ -174,6 +174,7 @@ class Contact:
     f_max: float = math.inf
     name: str = ""
     _frame: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _row: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self._validate("contact")

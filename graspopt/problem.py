@@ -264,7 +264,8 @@ class GraspProblem:
         if row is None:
             obj = self.objective
             row = np.concatenate(
-                [c._row for c in self.contacts] + [self.f_ext, self.r_ext, self.m_ext, [obj.normal_budget, obj.torsion_weight]]
+                [c._row for c in self.contacts]
+                + [self.f_ext, self.r_ext, self.m_ext, [obj.normal_budget, obj.torsion_weight]]
             )
             row.setflags(write=False)
             self.__dict__["_packed_row"] = row

@@ -117,6 +117,15 @@ def _cached_entry(lanes: int) -> bool:
         return False
     from ..ipm import kernel as kern
 
+    return in_numba_cache(kern.solve_batch, lambda sig: getattr(sig[0], "count", None) == lanes)
+
+
+def in_numba_cache(disp: Any, match: Any = None) -> bool:
+    """Whether numba's cache index holds an entry of the dispatcher ``disp`` for this CPU target.
+
+    ``match(signature)`` narrows it to some signatures (all by default). The target is the CPU
+    name and feature string numba's codegen would choose now, read without starting it.
+    """
     try:
         import llvmlite.binding as ll
         from numba.core import codegen
@@ -124,12 +133,11 @@ def _cached_entry(lanes: int) -> bool:
 
         cfg: Any = _config
         target = (cfg.CPU_NAME or ll.get_host_cpu_name(), cfg.CPU_FEATURES or codegen.get_host_cpu_features())
-        disp: Any = kern.solve_batch
         index = disp._cache._cache_file._load_index()  # numba's cache index: {(signature, target): ...}
     except Exception:  # noqa: BLE001 - an unreadable cache only means "not ready"
         return False
     return any(
-        getattr(k[0][0], "count", None) == lanes and tuple(k[1][1:]) == target
+        (match is None or match(k[0])) and tuple(k[1][1:]) == target
         for k in index
         if isinstance(k, tuple) and len(k) >= 2
     )

@@ -24,9 +24,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .settings import FASTMATH
+from .settings import FASTMATH, INNER
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", **INNER)
+_entry = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 
 
 class Blocks(NamedTuple):
@@ -292,7 +293,7 @@ def _row(r: int, blk: Blocks, prog: Program, rw: Rows, work: tuple, out: np.ndar
     return 0
 
 
-@_jit
+@_entry
 def force_derivatives(blk: Blocks, prog: Program, rw: Rows, out: np.ndarray, flags: np.ndarray, tol: float) -> None:
     """Fill ``out`` (R, N, 3, P) and ``flags`` (R,) for every row (see the module docstring)."""
     R = rw.x.shape[0]

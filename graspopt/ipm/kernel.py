@@ -37,6 +37,7 @@ from .lanes import finish, refill, residuals
 from .ldl import ldl_back2, ldl_factor
 from .settings import (
     FASTMATH,
+    INNER,
     INSUFF,
     NUMERR,
     S_DYN_DELTA,
@@ -50,7 +51,7 @@ from .settings import (
     S_STEP_FRAC,
 )
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", no_cpython_wrapper=True)
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", **INNER)
 _entry = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 
 

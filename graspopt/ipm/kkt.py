@@ -8,9 +8,9 @@ from numba import njit
 
 from .cones import apply_h
 from .ldl import ldl_solve
-from .settings import FASTMATH
+from .settings import FASTMATH, INNER
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", no_cpython_wrapper=True)
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", **INNER)
 
 # ----------------------------------------------------------------------------------------
 # KKT assembly, multiply and refined solve

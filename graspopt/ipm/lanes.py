@@ -21,6 +21,7 @@ from .settings import (
     I_PCOST,
     I_RDUAL,
     I_RPRIM,
+    INNER,
     MAXIT,
     PINF,
     S_FEAS,
@@ -43,7 +44,7 @@ from .settings import (
 
 __all__ = ["finish", "refill", "residuals"]
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", no_cpython_wrapper=True)
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", **INNER)
 
 
 @_jit

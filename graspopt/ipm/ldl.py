@@ -7,9 +7,9 @@ from __future__ import annotations
 
 from numba import njit
 
-from .settings import FASTMATH
+from .settings import FASTMATH, INNER
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", no_cpython_wrapper=True)
+_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", **INNER)
 
 
 # ----------------------------------------------------------------------------------------

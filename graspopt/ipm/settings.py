@@ -15,6 +15,9 @@ __all__ = ["DEFAULTS", "FASTMATH", "INVALID_DATA", "N_INFO", "N_SETTINGS", "SETT
 #: LLVM fast-math flags: reassociation and fused multiply-add let the lane reductions
 #: vectorise; no "nnan"/"ninf", so infinity and NaN checks keep their meaning
 FASTMATH = {"contract", "reassoc", "nsz"}
+#: numba options of the functions only compiled code calls: no CPython wrapper to build (it
+#: cut the kernel's first compile by about a third); the entry points keep theirs
+INNER: dict[str, Any] = {"no_cpython_wrapper": True}
 
 #: status codes (names in :data:`STATUS_NAMES`)
 SOLVED, PINF, DINF, MAXIT, NUMERR, ASOLVED, APINF, ADINF, INSUFF = range(9)

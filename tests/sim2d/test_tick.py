@@ -26,7 +26,7 @@ KINEMATIC = [
     {"diameter": 0.050},
     {"diameter": 0.075, "feedback": "role"},
     {"diameter": 0.060, "k_s": 4.0, "back_speed": 2.0},
-    {"diameter": 0.050, "k_w": 0.25},  # joint 1 reaches its limit: clamped targets, sliding tips
+    {"diameter": 0.075, "k_w": 0.25},  # joint 1 reaches its limit: clamped targets, sliding tips
     {"diameter": 0.075, "release_speed": 0.0005},  # contact commands arrive during RELEASE
     {"diameter": 0.050, "back_speed": 0.05},  # contact commands arrive during BACK
     {"diameter": 0.050, "joint_angles": "measured", "feedback": "role"},
@@ -70,7 +70,7 @@ def _transitions(phase, a, b):
 def test_matrix_reaches_the_edge_paths():
     """The matrix's edge scenarios really take the rare paths (else the equality tests say little)."""
     lim = default_scenario().hand.upper[0]
-    ep = run_episode(default_scenario(diameter=0.050, k_w=0.25, warmup=5.0, duration=25.0), fast=False)
+    ep = run_episode(default_scenario(diameter=0.075, k_w=0.25, warmup=5.0, duration=25.0), fast=False)
     assert np.isclose(ep.q[:, :, 0], lim, atol=0, rtol=0).any()  # joint 1 clamped at its limit
     assert (ep.slip[ep.contact] > 1e-3).any()  # the surface slides under the clamped tip
     ep = run_episode(default_scenario(diameter=0.075, release_speed=0.0005, warmup=5.0, duration=25.0), fast=False)
