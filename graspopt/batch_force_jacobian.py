@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from .batch_sensitivity import _cross, frame_derivatives
+from .batch_sensitivity import frame_derivatives
 from .errors import ParameterError
 from .force_jacobian import GROUPS, STRICT_TOL
 from .problem import ObjectiveKind, Structure
@@ -145,21 +145,24 @@ def batch_force_jacobian(result: BatchResult, name: str) -> BatchForceJacobian:
     st = gb.structure
     B, N = len(result.status), st.n_contacts
     shape = {"positions": (N, 3), "normals": (N, 3), "f_ext": (3,), "r_ext": (3,), "m_ext": (3,)}.get(name, (N,))
-    value = np.full((B, N, 3, *shape), np.nan)
-    reasons = ["not optimal"] * B
     ok = result.ok.copy()
     for b in result._special:  # rows answered one by one: the one-problem path below
         ok[b] = False
     tw = gb.objective.torsion_weight
     convex = st.objective is ObjectiveKind.MIN_SQUARED and (tw > 0 or not any(md.has_torsion for md in st.models))
     rows = np.flatnonzero(ok) if convex else np.zeros(0, np.int64)
-    if rows.size:
-        v, why = _compiled_rows(result, name, rows, shape) if _has_numba() else _rows(result, name, rows, shape)
-        value[rows] = v
-        for j, b in enumerate(rows.tolist()):
-            reasons[b] = why[j]
+    if rows.size == B:  # every row optimal: no gathers, no copies
+        value, reasons = _compiled_rows(result, name, rows, shape) if _has_numba() else _rows(result, name, rows, shape)
+    else:
+        value = np.full((B, N, 3, *shape), np.nan)
+        reasons = ["not optimal"] * B
+        if rows.size:
+            v, why = _compiled_rows(result, name, rows, shape) if _has_numba() else _rows(result, name, rows, shape)
+            value[rows] = v
+            for j, b in enumerate(rows.tolist()):
+                reasons[b] = why[j]
     # the rest through the one-problem path (rigorous uniqueness test, special rows)
-    rest = [b for b in range(B) if result.status[b] == 0 and (not convex or b in result._special)]
+    rest = np.flatnonzero(result.ok & ~ok).tolist() if convex else np.flatnonzero(result.ok).tolist()
     if rest:
         from .force_jacobian import force_jacobian
 
@@ -171,8 +174,12 @@ def batch_force_jacobian(result: BatchResult, name: str) -> BatchForceJacobian:
             fj = force_jacobian(sol, name)
             value[b] = fj.value
             reasons[b] = fj.reason
-    diff = np.array([r == "" for r in reasons], bool)
-    value[~diff] = np.nan
+    diff = np.ones(B, bool)
+    for j, r in enumerate(reasons):
+        if r:
+            diff[j] = False
+    if not diff.all():
+        value[~diff] = np.nan
     return BatchForceJacobian(name, value, diff, reasons)
 
 
@@ -234,12 +241,17 @@ def _compiled_rows(
     blk = blk._replace(p_diag=_p_diag(result))
     da_idx, da_val, db_idx, db_val = _moved_sources(result, name, rows)
     f64 = np.ascontiguousarray
+    every = rows.size == len(result.status)
+
+    def pick(a: F) -> F:
+        return f64(a if every else a[rows])
+
     rw = Rows(
-        f64(result.conic_data[0][rows]),
-        f64(result.conic_data[1][rows]),
-        f64(result.conic[0][rows]),
-        f64(result.conic[1][rows]),
-        f64(result.frames[rows]),
+        pick(result.conic_data[0]),
+        pick(result.conic_data[1]),
+        pick(result.conic[0]),
+        pick(result.conic[1]),
+        pick(result.frames),
         f64(da_idx),
         f64(da_val),
         f64(db_idx),
@@ -466,21 +478,33 @@ def _moved_grasp_sources(
         V[:, :, 2, 0], V[:, :, 2, 1] = -Rf[:, :, 1], Rf[:, :, 0]
         val = V.reshape(R_, 3 * N, 9)
     else:  # dG[:3] = dR_j, dG[3:] = skew(r_i) dR_j, the torsion column dR_j[:, 0]
-        dR = frame_derivatives(np.asarray(gb.normals)[rows].reshape(-1, 3)).reshape(R_, N, 3, 3, 3)
-        pos = np.asarray(gb.positions)[rows]
         tor = np.array([md.has_torsion for md in st.models])
         idx3 = -np.ones((N, 3, 21), np.int64)
         idx3[:, :, :9] = np.broadcast_to(a3 * nx + k + c3, (N, 3, 3, 3)).reshape(N, 3, 9)
         idx3[:, :, 9:18] = np.broadcast_to((3 + a3) * nx + k + c3, (N, 3, 3, 3)).reshape(N, 3, 9)
         idx3[tor, :, 18:] = ((3 + np.arange(3))[None, :] * nx + np.array(st.offsets)[tor, None] + 3)[:, None, :]
         idx = idx3.reshape(3 * N, 21)
-        val = np.zeros((R_, N, 3, 21))
-        val[..., :9] = dR.reshape(R_, N, 3, 9)
-        moment = _cross(pos[:, :, None, None, :], dR.swapaxes(-1, -2)).swapaxes(-1, -2)  # r_i x each column
-        val[..., 9:18] = moment.reshape(R_, N, 3, 9)
-        for i in np.flatnonzero(tor):
-            val[:, i, :, 18:] = dR[:, i, :, :, 0]
-        val = val.reshape(R_, 3 * N, 21)
+        nrm, pos = np.asarray(gb.normals), np.asarray(gb.positions)
+        if rows.size != len(result.status):
+            nrm, pos = nrm[rows], pos[rows]
+        val = np.zeros((R_, 3 * N, 21))
+        if _has_numba():
+            from .ipm.derivative import normal_sources
+
+            normal_sources(np.ascontiguousarray(nrm, dtype=float), np.ascontiguousarray(pos, dtype=float), tor, val)
+        else:
+            dR = frame_derivatives(nrm.reshape(-1, 3)).reshape(R_, N, 3, 3, 3)
+            v4 = val.reshape(R_, N, 3, 21)
+            v4[..., :9] = dR.reshape(R_, N, 3, 9)
+            # r_i x each column of dR_j, component by component on (R, N, 3 [j], 3 [c]) slices
+            px, py, pz = (pos[:, :, q, None, None] for q in range(3))
+            d0, d1, d2 = dR[:, :, :, 0], dR[:, :, :, 1], dR[:, :, :, 2]
+            mom = v4[..., 9:18].reshape(R_, N, 3, 3, 3)  # a view: [j, a, c]
+            mom[:, :, :, 0] = py * d2 - pz * d1
+            mom[:, :, :, 1] = pz * d0 - px * d2
+            mom[:, :, :, 2] = px * d1 - py * d0
+            for i in np.flatnonzero(tor):
+                v4[:, i, :, 18:] = dR[:, i, :, :, 0]
     return idx, val, -np.ones((3 * N, 1), np.int64), np.zeros((R_, 3 * N, 1))
 
 

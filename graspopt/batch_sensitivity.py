@@ -87,26 +87,32 @@ def _cross(u: F, v: F) -> F:
     return np.stack([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0], axis=-1)
 
 
+#: e_j x e_q for q (the axis tangent_basis crosses with) and j: _EX[q, j]
+_EX = np.cross(np.eye(3)[None, :, :], np.eye(3)[:, None, :])
+
+
 def frame_derivatives(n: F) -> F:
     """``d R / d n_j`` of the frames ``R = [n, t1, t2]`` built by :func:`graspopt.tangent_basis`.
 
     For a batch of unit normals (M, 3): shape (M, 3 [j], 3, 3) (``[m, j]`` is the matrix ``d R / d n_j``).
+    With ``a`` the axis ``tangent_basis`` crosses ``n`` with, ``c = n x a``, ``t1 = c / |c|``,
+    ``t2 = n x t1``: ``d t1 = P (e_j x a) / |c|`` (``P = I - t1 t1'``), ``d t2 = e_j x t1 + n x d t1``.
     """
     M = n.shape[0]
+    q = np.argmin(np.abs(n), axis=1)
     a = np.zeros((M, 3))
-    a[np.arange(M), np.argmin(np.abs(n), axis=1)] = 1.0  # the axis tangent_basis uses
+    a[np.arange(M), q] = 1.0
     c = _cross(n, a)
-    cn = np.sqrt(np.einsum("mi,mi->m", c, c))[:, None]
-    t1 = c / cn
+    cn = np.sqrt(np.einsum("mi,mi->m", c, c))[:, None, None]
+    t1 = c[:, None, :] / cn  # (M, 1, 3)
+    dc = _EX[q]  # (M, 3 [j], 3)
+    dt1 = (dc - t1 * np.einsum("mqi,mji->mj", t1, dc)[:, :, None]) / cn
+    ejt1 = _cross(np.eye(3)[None], t1)  # e_j x t1: (M, 3, 3)
+    dt2 = ejt1 + _cross(n[:, None, :], dt1)
     out = np.zeros((M, 3, 3, 3))
-    for j in range(3):
-        d = np.zeros((1, 3))
-        d[0, j] = 1.0
-        dc = _cross(d, a)
-        dt1 = (dc - t1 * np.einsum("mi,mi->m", t1, dc)[:, None]) / cn
-        out[:, j, j, 0] = 1.0
-        out[:, j, :, 1] = dt1
-        out[:, j, :, 2] = _cross(d, t1) + _cross(n, dt1)
+    out[:, [0, 1, 2], [0, 1, 2], 0] = 1.0
+    out[:, :, :, 1] = dt1
+    out[:, :, :, 2] = dt2
     return out
 
 

@@ -320,3 +320,53 @@ def force_derivatives(blk: Blocks, prog: Program, rw: Rows, out: np.ndarray, fla
     )
     for r in range(R):
         flags[r] = _row(r, blk, prog, rw, work, out, tol)
+
+
+@_entry
+def normal_sources(normals: np.ndarray, positions: np.ndarray, torsion: np.ndarray, val: np.ndarray) -> None:
+    """Fill ``val`` (R, 3 N, 21): the grasp-matrix entries each normal component moves, and how much.
+
+    For contact ``i`` and component ``j`` (parameter ``3 i + j``): ``dR_j`` (9, row-major), then
+    ``r_i x`` each of its columns (9) and, with a torsion, its first column (3); ``dR_j`` is the
+    derivative of the frame ``[n, t1, t2]`` of ``graspopt.tangent_basis`` (``t1 = n x a / |n x a|``
+    with ``a`` the world axis least aligned with ``n``, ``t2 = n x t1``), the loop form of
+    ``graspopt.batch_sensitivity.frame_derivatives``.
+    """
+    R, N = normals.shape[0], normals.shape[1]
+    dR = np.zeros((3, 3))
+    for r in range(R):
+        for i in range(N):
+            n0, n1, n2 = normals[r, i, 0], normals[r, i, 1], normals[r, i, 2]
+            q = 0
+            if abs(n1) < abs(n0):
+                q = 1
+            if abs(n2) < abs(n0 if q == 0 else n1):
+                q = 2
+            a0, a1, a2 = 1.0 if q == 0 else 0.0, 1.0 if q == 1 else 0.0, 1.0 if q == 2 else 0.0
+            c0, c1, c2 = n1 * a2 - n2 * a1, n2 * a0 - n0 * a2, n0 * a1 - n1 * a0
+            cn = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+            t0, t1, t2 = c0 / cn, c1 / cn, c2 / cn
+            px, py, pz = positions[r, i, 0], positions[r, i, 1], positions[r, i, 2]
+            for j in range(3):
+                e0, e1, e2 = 1.0 if j == 0 else 0.0, 1.0 if j == 1 else 0.0, 1.0 if j == 2 else 0.0
+                d0, d1, d2 = e1 * a2 - e2 * a1, e2 * a0 - e0 * a2, e0 * a1 - e1 * a0  # e_j x a
+                dot = t0 * d0 + t1 * d1 + t2 * d2
+                u0, u1, u2 = (d0 - t0 * dot) / cn, (d1 - t1 * dot) / cn, (d2 - t2 * dot) / cn  # d t1
+                # d t2 = e_j x t1 + n x d t1
+                w0 = e1 * t2 - e2 * t1 + n1 * u2 - n2 * u1
+                w1 = e2 * t0 - e0 * t2 + n2 * u0 - n0 * u2
+                w2 = e0 * t1 - e1 * t0 + n0 * u1 - n1 * u0
+                dR[0, 0], dR[1, 0], dR[2, 0] = e0, e1, e2
+                dR[0, 1], dR[1, 1], dR[2, 1] = u0, u1, u2
+                dR[0, 2], dR[1, 2], dR[2, 2] = w0, w1, w2
+                p = 3 * i + j
+                for a in range(3):
+                    for c in range(3):
+                        val[r, p, 3 * a + c] = dR[a, c]
+                for c in range(3):
+                    x0, x1, x2 = dR[0, c], dR[1, c], dR[2, c]
+                    val[r, p, 9 + c] = py * x2 - pz * x1
+                    val[r, p, 12 + c] = pz * x0 - px * x2
+                    val[r, p, 15 + c] = px * x1 - py * x0
+                if torsion[i]:
+                    val[r, p, 18], val[r, p, 19], val[r, p, 20] = e0, e1, e2
