@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import BackendNotAvailableError, MissingExtraError, ParameterError
-from ..problem import GraspProblem, Structure
+from ..problem import GraspProblem
 from ..solution import Solution
 from ._base import ReusableSolver, require_problem
 from ._lazy import LazySolutions
@@ -165,11 +165,11 @@ def solve_many(problems: Iterable[GraspProblem], backend: str = "auto", **option
         plist = list(problems)
     except TypeError:
         raise ParameterError("problems", type(problems).__name__, "an iterable of GraspProblem") from None
+    # one pass: check each problem and group by structure (interned: grouped by identity,
+    # which spares hashing a Structure per problem)
+    groups: dict[int, list[int]] = {}
     for k, p in enumerate(plist):
-        require_problem(p, f"problems[{k}]")
-    groups: dict[Structure, list[int]] = {}
-    for k, p in enumerate(plist):
-        groups.setdefault(p.structure, []).append(k)
+        groups.setdefault(id(require_problem(p, f"problems[{k}]").structure), []).append(k)
     out = LazySolutions(len(plist))
     for idx in groups.values():
         name = _resolve(backend, len(idx), options).name  # auto: a large batch is worth the native kernel

@@ -45,7 +45,7 @@ class ReusableSolver(abc.ABC):
     def check(self, problem: GraspProblem) -> None:
         """Raise :class:`~graspopt.StructureMismatchError` unless ``problem`` has this structure."""
         other = require_problem(problem).structure
-        if other != self.structure:
+        if other is not self.structure and other != self.structure:  # structures are interned: usually `is`
             raise StructureMismatchError(
                 "problem structure differs from the solver's: " + self.structure.describe_difference(other)
             )

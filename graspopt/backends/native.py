@@ -251,8 +251,10 @@ class NativeSolver(ReusableSolver):
         self, problems: Sequence[GraspProblem]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """``(A_vals (B, nnz), b (B, m), p_diag (B, n))`` of same-structure problems."""
+        st = self.structure
         for p in problems:
-            self.check(p)
+            if type(p) is not GraspProblem or p.structure is not st:  # the common case costs one lookup
+                self.check(p)
         return batch_values(self.pattern.prog, problems)
 
     def solve_arrays(
