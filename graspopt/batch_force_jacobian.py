@@ -39,6 +39,7 @@ from .force_jacobian import GROUPS, STRICT_TOL
 from .problem import ObjectiveKind, Structure
 
 if TYPE_CHECKING:
+    from .backends._conic import ConicProgram
     from .batch import BatchResult
     from .ipm.derivative import Blocks, Program
 
@@ -85,8 +86,8 @@ class _Block:
 
 
 @lru_cache(maxsize=64)
-def _layout(st: Structure) -> tuple[list[_Block], dict[int, NDArray[np.int64]]]:
-    """Return the contact blocks of a strictly convex structure and, per source, its entries of ``A``.
+def _layout(st: Structure) -> list[_Block]:
+    """Return the contact blocks of a strictly convex structure.
 
     Every inequality row of a ``min_squared`` programme involves one contact's unknowns only, so
     ``Q = P + AI' M AI`` is block diagonal by contact (what makes the batched solve cheap).
@@ -114,8 +115,7 @@ def _layout(st: Structure) -> tuple[list[_Block], dict[int, NDArray[np.int64]]]:
         socs = np.flatnonzero(kinds[rows] == "soc")
         local = np.searchsorted(rows, prog.rows[ents]) * cols.size + np.searchsorted(cols, prog.cols[ents])
         blocks.append(_Block(cols, rows, nonneg, (int(socs[0]), int(socs.size)), ents, local))
-    by_src = {int(s): np.flatnonzero(prog.a_src == s) for s in np.unique(prog.a_src)}
-    return blocks, by_src
+    return blocks
 
 
 def _jordan(kind: str, u: F) -> F:
@@ -196,7 +196,7 @@ def _kernel_layout(st: Structure) -> tuple[Blocks, Program]:
     from .ipm.derivative import Blocks, Program
 
     prog = program(st)
-    blocks, _ = _layout(st)
+    blocks = _layout(st)
     N = len(blocks)
     d = np.array([b.cols.size for b in blocks], np.int64)
     nr = np.array([b.rows.size for b in blocks], np.int64)
@@ -323,7 +323,7 @@ def _rows(result: BatchResult, name: str, rows: NDArray[np.int64], shape: tuple[
     gb = result.batch
     st = gb.structure
     prog = program(st)
-    blocks, _ = _layout(st)
+    blocks = _layout(st)
     R_ = len(rows)
     N = st.n_contacts
     x, z = result.conic[0][rows], result.conic[1][rows]
@@ -396,13 +396,13 @@ def _rows(result: BatchResult, name: str, rows: NDArray[np.int64], shape: tuple[
     return value, why
 
 
-def _equilibrium_rows(prog: object, A_vals: F) -> F:
+def _equilibrium_rows(prog: ConicProgram, A_vals: F) -> F:
     """Return the six equilibrium rows of ``A`` (the grasp matrix), dense: (R, 6, n)."""
-    rows, cols = prog.rows, prog.cols  # type: ignore[attr-defined]
+    rows, cols = prog.rows, prog.cols
     e = np.flatnonzero(rows < 6)
-    G = np.zeros((A_vals.shape[0], 6 * prog.n))  # type: ignore[attr-defined]
-    G[:, rows[e] * prog.n + cols[e]] = A_vals[:, e]  # type: ignore[attr-defined]
-    return G.reshape(-1, 6, prog.n)  # type: ignore[attr-defined]
+    G = np.zeros((A_vals.shape[0], 6 * prog.n))
+    G[:, rows[e] * prog.n + cols[e]] = A_vals[:, e]
+    return G.reshape(-1, 6, prog.n)
 
 
 _SKEW = np.array(
