@@ -118,7 +118,7 @@ def _layout(st: Structure) -> list[_Block]:
     return blocks
 
 
-def _jordan(kind: str, u: F) -> F:
+def _jordan(u: F) -> F:
     """Stacked matrices ``L(u)`` (rows, d, d) of ``v -> u o v`` for one second-order cone block (rows, d)."""
     d = u.shape[1]
     L = u[:, 0, None, None] * np.eye(d)
@@ -152,12 +152,12 @@ def batch_force_jacobian(result: BatchResult, name: str) -> BatchForceJacobian:
     convex = st.objective is ObjectiveKind.MIN_SQUARED and (tw > 0 or not any(md.has_torsion for md in st.models))
     rows = np.flatnonzero(ok) if convex else np.zeros(0, np.int64)
     if rows.size == B:  # every row optimal: no gathers, no copies
-        value, reasons = _compiled_rows(result, name, rows, shape) if _has_numba() else _rows(result, name, rows, shape)
+        value, reasons = _differentiate(result, name, rows, shape)
     else:
         value = np.full((B, N, 3, *shape), np.nan)
         reasons = ["not optimal"] * B
         if rows.size:
-            v, why = _compiled_rows(result, name, rows, shape) if _has_numba() else _rows(result, name, rows, shape)
+            v, why = _differentiate(result, name, rows, shape)
             value[rows] = v
             for j, b in enumerate(rows.tolist()):
                 reasons[b] = why[j]
@@ -184,9 +184,16 @@ def batch_force_jacobian(result: BatchResult, name: str) -> BatchForceJacobian:
 
 
 def _has_numba() -> bool:
-    from importlib.util import find_spec
+    from .backends.native import numba_available
 
-    return find_spec("numba") is not None
+    return numba_available()
+
+
+def _differentiate(
+    result: BatchResult, name: str, rows: NDArray[np.int64], shape: tuple[int, ...]
+) -> tuple[F, list[str]]:
+    """Differentiate the strictly convex rows ``rows``: compiled when numba is installed, else in numpy."""
+    return _compiled_rows(result, name, rows, shape) if _has_numba() else _rows(result, name, rows, shape)
 
 
 @lru_cache(maxsize=64)
@@ -353,10 +360,10 @@ def _rows(result: BatchResult, name: str, rows: NDArray[np.int64], shape: tuple[
             q0, dq = blk.soc
             ss, zs = si[:, q0 : q0 + dq], zi[:, q0 : q0 + dq]
             not_strict |= np.linalg.norm(ss, axis=1) + np.linalg.norm(zs, axis=1) <= STRICT_TOL * scale
-            Ls = _jordan("soc", ss)
+            Ls = _jordan(ss)
             sing = ~np.isfinite(Ls).all((1, 2)) | (np.abs(np.linalg.det(Ls)) <= 0)
             Ls[sing] = np.eye(dq)
-            M[:, q0 : q0 + dq, q0 : q0 + dq] = np.linalg.solve(Ls, _jordan("soc", zs))
+            M[:, q0 : q0 + dq, q0 : q0 + dq] = np.linalg.solve(Ls, _jordan(zs))
             bad |= sing
             MA = M @ Ai
             Q = np.einsum("rki,rkj->rij", Ai, MA)

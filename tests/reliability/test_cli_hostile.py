@@ -160,6 +160,8 @@ CALIBRATE = [
     ["--polish", "9", "--starts", "2", "--out", "x.toml"],
     ["--min-rise", "1.5", "--out", "x.toml"],
     ["--workers", "0", "--out", "x.toml"],
+    ["--generations", "0", "--out", "x.toml"],
+    ["--popsize", "3", "--out", "x.toml"],
 ]
 SENSITIVITY = [["--steps", "4"], ["--out", "afile"], ["--steps", "x"]]
 REPRODUCE = [
