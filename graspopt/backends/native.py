@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -51,7 +52,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MissingExtraError, ParameterError
-from ..ipm.layout import Batch, new_output, structure_of
+from ..ipm.layout import Batch, Output, new_output, structure_of
 from ..ipm.settings import DEFAULTS, INVALID_DATA, SETTING_KEYS, STATUS_NAMES
 from ..ipm.symbolic import KKTPattern, kkt_pattern
 from ..problem import GraspProblem, ObjectiveKind
@@ -245,6 +246,7 @@ class NativeSolver(ReusableSolver):
             [_IR_CODE[opts[k]] if k == "iterative_refinement" else float(opts[k]) for k in SETTING_KEYS]
         )
         self.last: NativeResult | None = None
+        self._one: tuple[NDArray[np.float64], Batch] | None = None  # buffers of single solves
 
     # ------------------------------------------------------------------ arrays in, arrays out
     def arrays(
@@ -347,22 +349,25 @@ class NativeSolver(ReusableSolver):
         out = new_output(B, n, m)
         batch = Batch(A_vals, b, p_diag, warm, X0, S0, Z0)
         if self.engine == "numba":
-            from ..ipm import kernel as kern
-
-            lanes = 1 if B < SMALL_BATCH else int(self.options["lanes"])
-            if lanes not in _READY and not kernel_ready(lanes):
-                _log.warning(
-                    "graspopt: compiling the native solver once for this machine (%d-lane kernel, about 15 s; "
-                    "cached for later runs)",
-                    lanes,
-                )
-            kern.solve_batch((0,) * lanes, self._structure, batch, settings, out)
-            _READY.add(lanes)
+            self._kernel(1 if B < SMALL_BATCH else int(self.options["lanes"]), batch, settings, out)
         else:
             from ..ipm import numpy_engine
 
             numpy_engine.solve_batch(pat, batch, settings, out)
         return tuple(out)
+
+    def _kernel(self, lanes: int, batch: Batch, settings: NDArray[np.float64], out: Output) -> None:
+        """Run the compiled kernel of ``lanes`` lanes (saying so when it has to be compiled first)."""
+        from ..ipm import kernel as kern
+
+        if lanes not in _READY and not kernel_ready(lanes):
+            _log.warning(
+                "graspopt: compiling the native solver once for this machine (%d-lane kernel, about 15 s; "
+                "cached for later runs)",
+                lanes,
+            )
+        kern.solve_batch((0,) * lanes, self._structure, batch, settings, out)
+        _READY.add(lanes)
 
     # ------------------------------------------------------------------ problems in, solutions out
     def solve(self, problem: GraspProblem, warm_start: bool = False) -> Solution:
@@ -371,8 +376,47 @@ class NativeSolver(ReusableSolver):
         t0 = time.perf_counter()
         data = assemble(problem)
         warm = self.last if warm_start and self.last is not None and self.last.x.shape[0] == 1 else None
-        res = self.solve_arrays(data.vals[None, :], data.b[None, :], data.p_diag[None, :], warm)
+        if warm is None and self.engine == "numba":
+            res = self._solve_one(data.vals, data.b, data.p_diag)
+        else:
+            res = self.solve_arrays(data.vals[None, :], data.b[None, :], data.p_diag[None, :], warm)
         return self._solution(problem, res, 0, time.perf_counter() - t0)
+
+    def _solve_one(self, a: NDArray[np.float64], b: NDArray[np.float64], p: NDArray[np.float64]) -> NativeResult:
+        """:meth:`solve_arrays` of one cold-started problem, without the batch machinery around it.
+
+        The numbers go into buffers kept by the solver (one finiteness test for all of them);
+        an answer that is not clean (status above ``DualInfeasible``, or non-finite numbers) and
+        a row with non-finite numbers take the general path instead, so the result is always
+        the one :meth:`solve_arrays` gives.
+        """
+        one = self._one
+        if one is None:
+            nnz, m, n = a.size, b.size, p.size
+            buf = np.zeros(nnz + m + n)
+            views = (buf[:nnz].reshape(1, nnz), buf[nnz : nnz + m].reshape(1, m), buf[nnz + m :].reshape(1, n))
+            one = self._one = (
+                buf,
+                Batch(*views, np.zeros(1, np.bool_), np.zeros((1, n)), np.zeros((1, m)), np.zeros((1, m))),
+            )
+        buf, batch = one
+        batch.A_vals[0] = a
+        batch.B_vals[0] = b
+        batch.P_vals[0] = p
+        if not math.isfinite(buf.sum()):  # NaN / Inf (or an overflowing sum): the exact checks
+            return self.solve_arrays(a[None, :], b[None, :], p[None, :])
+        t0 = time.perf_counter()
+        out = new_output(1, p.size, b.size)
+        self._kernel(1, batch, self._settings, out)
+        code = int(out.STATUS[0])
+        tau = float(out.TAU[0])
+        if code > 2 or (
+            code in (0, 5) and not (tau > 0 and math.isfinite(out.X.sum() + out.S.sum() + out.Z.sum() + tau))
+        ):
+            return self.solve_arrays(a[None, :], b[None, :], p[None, :])
+        res = NativeResult(*out, seconds=time.perf_counter() - t0)
+        self.last = res
+        return res
 
     def _solution(self, problem: GraspProblem, res: NativeResult, k: int, elapsed: float) -> Solution:
         code = int(res.status[k])

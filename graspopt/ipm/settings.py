@@ -17,7 +17,7 @@ __all__ = ["DEFAULTS", "FASTMATH", "INVALID_DATA", "N_INFO", "N_SETTINGS", "SETT
 FASTMATH = {"contract", "reassoc", "nsz"}
 #: numba options of the functions only compiled code calls: no CPython wrapper to build (it
 #: cut the kernel's first compile by about a third); the entry points keep theirs
-INNER: dict[str, Any] = {"no_cpython_wrapper": True}
+INNER: dict[str, Any] = {"no_cpython_wrapper": True, "_nrt": False}
 
 #: status codes (names in :data:`STATUS_NAMES`)
 SOLVED, PINF, DINF, MAXIT, NUMERR, ASOLVED, APINF, ADINF, INSUFF = range(9)
