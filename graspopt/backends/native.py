@@ -107,6 +107,21 @@ def kernel_ready(lanes: int) -> bool:
     return known
 
 
+#: compiled entry point of the one-lane kernel for the arguments of NativeSolver._solve_one, whose
+#: types are the same for every structure and solver (C-contiguous writeable float64/int64/bool
+#: arrays the adapter builds itself): numba's type dispatch of a NamedTuple of 19 arrays costs
+#: about 5 us of a 60 us solve
+_ENTRY: dict[str, Callable[..., None]] = {}
+
+
+def _entry_point(*args: Any) -> Callable[..., None] | None:
+    """Return the compiled entry point of ``kernel.solve_batch`` for the types of ``args`` (None: not compiled)."""
+    from ..ipm import kernel as kern
+
+    ov = kern.solve_batch.overloads.get(tuple(kern.solve_batch.typeof_pyval(a) for a in args))
+    return getattr(ov, "entry_point", None)
+
+
 #: lane count -> whether numba's cache held a usable entry when first asked in this process (the
 #: index is read once: auto routing asks on every solve; what this process compiles is in _READY)
 _IN_CACHE: dict[int, bool] = {}
@@ -407,7 +422,14 @@ class NativeSolver(ReusableSolver):
             return self.solve_arrays(a[None, :], b[None, :], p[None, :])
         t0 = time.perf_counter()
         out = new_output(1, p.size, b.size)
-        self._kernel(1, batch, self._settings, out)
+        entry = _ENTRY.get("one")
+        if entry is not None:  # the compiled entry point: no type dispatch (all arrays are ours)
+            entry((0,), self._structure, batch, self._settings, out)
+        else:
+            self._kernel(1, batch, self._settings, out)
+            found = _entry_point((0,), self._structure, batch, self._settings, out)
+            if found is not None:
+                _ENTRY["one"] = found
         code = int(out.STATUS[0])
         tau = float(out.TAU[0])
         if code > 2 or (
