@@ -55,6 +55,9 @@ class ConicProgram:
         Variables with a quadratic cost (``MIN_SQUARED``); ``p_torsion`` marks torsions.
     cones : list of (str, int)
         ``("zero" | "nonneg" | "soc", dimension)`` in row order.
+    a_packed : ndarray
+        ``a_src`` in the batch layout of :func:`conic_values`: ``[frames (N x 9), moment rows
+        (N x 9), mu, mu_t, 1/mu, 1/mu_t, 1]`` instead of the full grasp matrix.
     """
 
     n: int
@@ -69,6 +72,7 @@ class ConicProgram:
     p_idx: NDArray[np.int64]
     p_torsion: NDArray[np.bool_]
     cones: list[tuple[str, int]]
+    a_packed: NDArray[np.int64]
 
 
 @lru_cache(maxsize=256)
@@ -184,6 +188,20 @@ def program(st: Structure) -> ConicProgram:
             if model.has_torsion:
                 p_idx.append(k + 3)
                 p_tor.append(True)
+    # the batch layout of the sources: G's entries come from the frames (force rows, and the
+    # normal for a torsion's moment rows) and the frames' moment rows r x column, per contact
+    packed = np.full(ONE + 1, -1, np.int64)
+    for i, model in enumerate(st.models):
+        k = offs[i]
+        for r6 in range(6):
+            for j in range(3):
+                packed[G0 + r6 * nx + k + j] = (9 * i if r6 < 3 else 9 * (N + i)) + 3 * (r6 % 3) + j
+            if model.has_torsion and r6 >= 3:
+                packed[G0 + r6 * nx + k + 3] = 9 * i + 3 * (r6 - 3)
+    packed[MU:] = 18 * N + np.arange(4 * N + 1)
+    a_packed = packed[np.array(src, np.int64)]
+    if (a_packed < 0).any():  # pragma: no cover - guards the programme above
+        raise AssertionError("an entry of A has no source in the batch layout")
     i64 = np.int64
     return ConicProgram(
         n,
@@ -198,6 +216,7 @@ def program(st: Structure) -> ConicProgram:
         np.array(p_idx, i64),
         np.array(p_tor, bool),
         cones,
+        a_packed,
     )
 
 
@@ -302,26 +321,41 @@ def conic_values(
     ``frames`` (B, N, 3, 3), ``pos`` (B, N, 3) [m], ``mu``, ``mut``, ``fmin``, ``fmax`` (B, N),
     ``w`` (B, 6) the required wrench, ``bud`` and ``tw`` (B,) the budget and torsion weight.
     """
-    B = frames.shape[0]
-    G = grasp_matrices(st, frames, pos)
+    B, N = mu.shape
+    # the sources in one buffer (see ConicProgram.a_packed): frames, their moment rows r x column
+    # (component by component on (B, N, 3) slices), friction coefficients, their inverses, 1;
+    # then one gather. (No (B, 6, n) grasp matrix, mostly zeros, and no concatenation: 3x faster.)
+    src = np.empty((B, 22 * N + 1))
+    src[:, : 9 * N] = frames.reshape(B, 9 * N)
+    mom = src[:, 9 * N : 18 * N].reshape(B, N, 3, 3)
+    px, py, pz = pos[:, :, 0, None], pos[:, :, 1, None], pos[:, :, 2, None]
+    fx, fy, fz = frames[:, :, 0], frames[:, :, 1], frames[:, :, 2]
+    np.subtract(py * fz, pz * fy, out=mom[:, :, 0])
+    np.subtract(pz * fx, px * fz, out=mom[:, :, 1])
+    np.subtract(px * fy, py * fx, out=mom[:, :, 2])
+    src[:, 18 * N : 19 * N] = mu
+    src[:, 19 * N : 20 * N] = mut
     with np.errstate(divide="ignore"):
-        imu = np.where(mu > 0, 1.0 / np.where(mu > 0, mu, 1.0), 0.0)
-        imut = np.where(mut > 0, 1.0 / np.where(mut > 0, mut, 1.0), 0.0)
-    a_src = np.concatenate([G.reshape(B, -1), mu, mut, imu, imut, np.ones((B, 1))], axis=1)
-    b_src = np.concatenate(
-        [
-            w,
-            fmin,
-            np.where(np.isfinite(fmax), fmax, 0.0),
-            np.where(np.isfinite(bud), bud, 0.0)[:, None],
-            np.zeros((B, 1)),
-        ],
-        axis=1,
-    )
+        np.divide(1.0, mu, out=src[:, 20 * N : 21 * N])
+        np.divide(1.0, mut, out=src[:, 21 * N : 22 * N])
+    inv = src[:, 20 * N : 22 * N]
+    inv[~(np.concatenate([mu, mut], axis=1) > 0)] = 0.0  # 1/mu of a frictionless contact is never used
+    src[:, 22 * N] = 1.0
+    A_vals = np.take(src, prog.a_packed, axis=1)  # np.take gathers columns ~5x faster than fancy indexing
+    A_vals *= prog.a_coef
+    b_src = np.empty((B, 8 + 2 * N))
+    b_src[:, :6] = w
+    b_src[:, 6 : 6 + N] = fmin
+    b_src[:, 6 + N : 6 + 2 * N] = fmax
+    b_src[:, 6 + 2 * N] = bud
+    b_src[:, 7 + 2 * N] = 0.0
+    tail = b_src[:, 6 + N : 7 + 2 * N]
+    tail[~np.isfinite(tail)] = 0.0  # an infinite f_max or budget has no row
+    b = np.take(b_src, prog.b_src, axis=1)
+    b *= prog.b_coef
     p_diag = np.zeros((B, prog.n))
     p_diag[:, prog.p_idx] = np.where(prog.p_torsion, 2.0 * tw[:, None], 2.0)
-    # np.take gathers columns about 5x faster than fancy indexing (same values)
-    return prog.a_coef * np.take(a_src, prog.a_src, axis=1), prog.b_coef * np.take(b_src, prog.b_src, axis=1), p_diag
+    return A_vals, b, p_diag
 
 
 @dataclass(frozen=True)
