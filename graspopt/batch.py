@@ -26,9 +26,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .array_checks import checked_array as _array
+from .array_checks import unit_rows as _units
 from .batch_force_jacobian import BatchForceJacobian
 from .batch_sensitivity import BatchSensitivities
-from .contact import NORMAL_TOLERANCE, Contact, ContactModel, FreeContact, row_norms, tangent_frames
+from .contact import Contact, ContactModel, FreeContact, row_norms, tangent_frames
 from .errors import ParameterError, ShapeError
 from .problem import GraspProblem, Objective, ObjectiveKind, Structure
 from .solution import Certificate, Solution, Status, margins_of
@@ -38,42 +40,6 @@ __all__ = ["STATUS_CODES", "BatchResult", "GraspBatch"]
 #: status code of :attr:`BatchResult.status` -> :class:`~graspopt.Status`
 STATUS_CODES: tuple[Status, ...] = (Status.OPTIMAL, Status.INFEASIBLE, Status.UNBOUNDED, Status.NUMERICAL_FAILURE)
 _CODE = {s: i for i, s in enumerate(STATUS_CODES)}
-
-
-def _array(
-    name: str, value: ArrayLike, shape: tuple[int, ...], low: float | None = None, inf_ok: bool = False
-) -> NDArray[np.float64]:
-    """Return ``value`` as a float array broadcast to ``shape``; every entry checked."""
-    if value is None or isinstance(value, (str, bytes)):
-        raise ParameterError(name, type(value).__name__, "a real array")
-    try:
-        a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError):
-        raise ParameterError(name, type(value).__name__, f"a real array broadcastable to {shape}") from None
-    try:
-        a = np.broadcast_to(a, shape)
-    except ValueError:
-        raise ShapeError(name, f"array of shape {a.shape}", f"shape {shape} (or broadcastable to it)") from None
-    bad = np.isnan(a) | (np.isinf(a) & (not inf_ok or a < 0))
-    if low is not None:
-        bad |= a < low
-    if bad.any():
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        allowed = ("a finite real" if not inf_ok else "a real or inf") + (f" >= {low}" if low is not None else "")
-        raise ParameterError(f"{name}{list(idx)}", float(a[idx]), allowed)
-    return a
-
-
-def _units(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
-    a = _array(name, value, shape)
-    norm = row_norms(a)
-    off = np.abs(norm - 1.0) > NORMAL_TOLERANCE
-    if off.any():
-        idx = tuple(int(i) for i in np.argwhere(off)[0])
-        raise ParameterError(
-            f"{name}{list(idx)}", a[idx].tolist(), f"a unit vector (|n| within {NORMAL_TOLERANCE} of 1)"
-        )
-    return a / norm[..., None]
 
 
 @dataclass(frozen=True, eq=False)

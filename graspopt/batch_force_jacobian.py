@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from .batch_data_derivatives import data_derivatives, moved_sources
 from .batch_sensitivity import frame_derivatives
 from .errors import ParameterError
 from .force_jacobian import GROUPS, STRICT_TOL
@@ -246,7 +247,7 @@ def _compiled_rows(
     N = st.n_contacts
     blk, pr = _kernel_layout(st)
     blk = blk._replace(p_diag=_p_diag(result))
-    da_idx, da_val, db_idx, db_val = _moved_sources(result, name, rows)
+    da_idx, da_val, db_idx, db_val = moved_sources(result, name, rows)
     f64 = np.ascontiguousarray
     every = rows.size == len(result.status)
 
@@ -335,7 +336,7 @@ def _rows(result: BatchResult, name: str, rows: NDArray[np.int64], shape: tuple[
     N = st.n_contacts
     x, z = result.conic[0][rows], result.conic[1][rows]
     A_vals, b = result.conic_data[0][rows], result.conic_data[1][rows]
-    g1, g2 = _data_derivatives(result, name, rows, x, z)  # (R, P, n), (R, P, m)
+    g1, g2 = data_derivatives(result, name, rows, x, z)  # (R, P, n), (R, P, m)
     P = g1.shape[1]
     bad = np.asarray(~(np.isfinite(A_vals).all(1) & np.isfinite(x).all(1) & np.isfinite(z).all(1)))
     scale = np.maximum(1.0, np.maximum(np.abs(x).max(1), np.abs(z).max(1)))
@@ -410,127 +411,3 @@ def _equilibrium_rows(prog: ConicProgram, A_vals: F) -> F:
     G = np.zeros((A_vals.shape[0], 6 * prog.n))
     G[:, rows[e] * prog.n + cols[e]] = A_vals[:, e]
     return G.reshape(-1, 6, prog.n)
-
-
-_SKEW = np.array(
-    [[[0.0, 0, 0], [0, 0, -1], [0, 1, 0]], [[0, 0, 1], [0, 0, 0], [-1, 0, 0]], [[0, -1, 0], [1, 0, 0], [0, 0, 0]]]
-)
-
-
-def _moved_sources(
-    result: BatchResult, name: str, rows: NDArray[np.int64]
-) -> tuple[NDArray[np.int64], F, NDArray[np.int64], F]:
-    """Return the sources each parameter of ``name`` moves and their derivatives, for the rows ``rows``.
-
-    Returns ``(da_idx (P, Ka), da_val (R, P, Ka), db_idx (P, Kb), db_val (R, P, Kb))``: A sources
-    (the grasp matrix entries, ``mu``, ``1/mu``, ...) and b sources (the wrench, the bounds) of
-    :func:`graspopt.backends._conic.program`, ``-1`` where a parameter moves fewer.
-    """
-    gb = result.batch
-    st = gb.structure
-    nx, N = st.n_vars, st.n_contacts
-    R_ = len(rows)
-    none_i = -np.ones((1, 1), np.int64)
-    if name in ("positions", "normals"):
-        return _moved_grasp_sources(result, name, rows)
-    if name in ("mu", "mu_t"):
-        v = np.asarray(gb.mu if name == "mu" else gb.mu_t)[rows]
-        base = 6 * nx + (0 if name == "mu" else N)
-        idx = np.stack([base + np.arange(N), base + 2 * N + np.arange(N)], axis=1)
-        with np.errstate(divide="ignore"):
-            inv_d = np.where(v > 0, -1.0 / np.where(v > 0, v, 1.0) ** 2, 0.0)
-        val = np.stack([np.ones((R_, N)), inv_d], axis=2)
-        return idx, val, none_i.repeat(N, 0), np.zeros((R_, N, 1))
-    if name in ("f_min", "f_max"):
-        bidx = -np.ones((N, 1), np.int64)
-        for i in range(N):
-            if name == "f_min":
-                bidx[i, 0] = 6 + i
-            elif st.upper[i]:
-                bidx[i, 0] = 6 + N + i
-        return none_i.repeat(N, 0), np.zeros((R_, N, 1)), bidx, np.ones((R_, N, 1))
-    # loads: w = -(f, r x f + m), the b sources 0..5
-    f_ext, r_ext = np.asarray(gb.f_ext)[rows], np.asarray(gb.r_ext)[rows]
-    bidx = np.tile(np.arange(6), (3, 1))
-    bval = np.zeros((R_, 3, 6))
-    for j in range(3):
-        e = np.eye(3)[j]
-        if name == "f_ext":
-            bval[:, j, :3] = -e
-            bval[:, j, 3:] = -np.cross(r_ext, e)
-        elif name == "r_ext":
-            bval[:, j, 3:] = -np.cross(e, f_ext)
-        else:
-            bval[:, j, 3 + j] = -1.0
-    return none_i.repeat(3, 0), np.zeros((R_, 3, 1)), bidx, bval
-
-
-def _moved_grasp_sources(
-    result: BatchResult, name: str, rows: NDArray[np.int64]
-) -> tuple[NDArray[np.int64], F, NDArray[np.int64], F]:
-    """Return :func:`_moved_sources` for positions and normals: the grasp-matrix entries of the contacts' columns."""
-    gb = result.batch
-    st = gb.structure
-    nx, N = st.n_vars, st.n_contacts
-    R_ = len(rows)
-    Rf = result.frames[rows]  # (R, N, 3 [a], 3 [c])
-    k = np.array(st.offsets)[:, None, None, None]  # (N, 1, 1, 1)
-    a3 = np.arange(3)[None, None, :, None]
-    c3 = np.arange(3)[None, None, None, :]
-    if name == "positions":  # dG[3:, k:k+3] = skew(e_j) R_i: rows of R_i, permuted and signed
-        idx = np.broadcast_to((3 + a3) * nx + k + c3, (N, 3, 3, 3)).reshape(3 * N, 9)
-        V = np.zeros((R_, N, 3, 3, 3))
-        V[:, :, 0, 1], V[:, :, 0, 2] = -Rf[:, :, 2], Rf[:, :, 1]
-        V[:, :, 1, 0], V[:, :, 1, 2] = Rf[:, :, 2], -Rf[:, :, 0]
-        V[:, :, 2, 0], V[:, :, 2, 1] = -Rf[:, :, 1], Rf[:, :, 0]
-        val = V.reshape(R_, 3 * N, 9)
-    else:  # dG[:3] = dR_j, dG[3:] = skew(r_i) dR_j, the torsion column dR_j[:, 0]
-        tor = np.array([md.has_torsion for md in st.models])
-        idx3 = -np.ones((N, 3, 21), np.int64)
-        idx3[:, :, :9] = np.broadcast_to(a3 * nx + k + c3, (N, 3, 3, 3)).reshape(N, 3, 9)
-        idx3[:, :, 9:18] = np.broadcast_to((3 + a3) * nx + k + c3, (N, 3, 3, 3)).reshape(N, 3, 9)
-        idx3[tor, :, 18:] = ((3 + np.arange(3))[None, :] * nx + np.array(st.offsets)[tor, None] + 3)[:, None, :]
-        idx = idx3.reshape(3 * N, 21)
-        nrm, pos = np.asarray(gb.normals), np.asarray(gb.positions)
-        if rows.size != len(result.status):
-            nrm, pos = nrm[rows], pos[rows]
-        val = np.zeros((R_, 3 * N, 21))
-        if _has_numba():
-            from .ipm.derivative import normal_sources
-
-            normal_sources(np.ascontiguousarray(nrm, dtype=float), np.ascontiguousarray(pos, dtype=float), tor, val)
-        else:
-            dR = frame_derivatives(nrm.reshape(-1, 3)).reshape(R_, N, 3, 3, 3)
-            v4 = val.reshape(R_, N, 3, 21)
-            v4[..., :9] = dR.reshape(R_, N, 3, 9)
-            # r_i x each column of dR_j, component by component on (R, N, 3 [j], 3 [c]) slices
-            px, py, pz = (pos[:, :, q, None, None] for q in range(3))
-            d0, d1, d2 = dR[:, :, :, 0], dR[:, :, :, 1], dR[:, :, :, 2]
-            mom = v4[..., 9:18].reshape(R_, N, 3, 3, 3)  # a view: [j, a, c]
-            mom[:, :, :, 0] = py * d2 - pz * d1
-            mom[:, :, :, 1] = pz * d0 - px * d2
-            mom[:, :, :, 2] = px * d1 - py * d0
-            for i in np.flatnonzero(tor):
-                v4[:, i, :, 18:] = dR[:, i, :, :, 0]
-    return idx, val, -np.ones((3 * N, 1), np.int64), np.zeros((R_, 3 * N, 1))
-
-
-def _data_derivatives(result: BatchResult, name: str, rows: NDArray[np.int64], x: F, z: F) -> tuple[F, F]:
-    """``g1 = -dA' z`` (R, P, n) and ``g2 = db - dA x`` (R, P, m) for every parameter of ``name``."""
-    from .backends._conic import program
-
-    prog = program(result.batch.structure)
-    da_idx, da_val, db_idx, db_val = _moved_sources(result, name, rows)
-    R_, P = len(rows), da_idx.shape[0]
-    g1 = np.zeros((R_, P, prog.n))
-    g2 = np.zeros((R_, P, prog.m))
-    for p in range(P):
-        for k in range(da_idx.shape[1]):
-            for e in np.flatnonzero(prog.a_src == da_idx[p, k]) if da_idx[p, k] >= 0 else ():
-                dA = prog.a_coef[e] * da_val[:, p, k]
-                g2[:, p, prog.rows[e]] -= dA * x[:, prog.cols[e]]
-                g1[:, p, prog.cols[e]] -= dA * z[:, prog.rows[e]]
-        for k in range(db_idx.shape[1]):
-            for row in np.flatnonzero(prog.b_src == db_idx[p, k]) if db_idx[p, k] >= 0 else ():
-                g2[:, p, row] += prog.b_coef[row] * db_val[:, p, k]
-    return g1, g2
