@@ -40,6 +40,11 @@ __all__ = ["STATUS_CODES", "BatchResult", "GraspBatch"]
 #: status code of :attr:`BatchResult.status` -> :class:`~graspopt.Status`
 STATUS_CODES: tuple[Status, ...] = (Status.OPTIMAL, Status.INFEASIBLE, Status.UNBOUNDED, Status.NUMERICAL_FAILURE)
 _CODE = {s: i for i, s in enumerate(STATUS_CODES)}
+#: the array fields of a GraspBatch (stored as read-only copies once checked)
+_ARRAYS = (
+    "positions", "normals", "mu", "mu_t", "f_min", "f_max", "f_ext", "r_ext", "m_ext",
+    "free_positions", "free_forces", "free_torsions", "free_normals",
+)  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,6 +157,14 @@ class GraspBatch:
             s(self, "free_normals", _units("free_normals", self.free_normals, (B, j, 3)))
         if not isinstance(self.objective, Objective):
             raise ParameterError("objective", type(self.objective).__name__, "an Objective")
+        # the checked numbers are the batch's own: copies (never views of the caller's arrays, which
+        # could change after the checks) and read-only, so what was checked is what is solved
+        for name in _ARRAYS:
+            value = getattr(self, name)
+            if value is not None:
+                own = np.array(value, dtype=np.float64, order="C")
+                own.setflags(write=False)
+                s(self, name, own)
         s(
             self,
             "structure",
@@ -195,8 +208,12 @@ class GraspBatch:
         return [self.problem(b) for b in range(len(self))]
 
     def frames(self) -> NDArray[np.float64]:
-        """Contact frames ``[n, t1, t2]`` (columns), shape (B, k, 3, 3)."""
-        return tangent_frames(np.asarray(self.normals))
+        """Contact frames ``[n, t1, t2]`` (columns), shape (B, k, 3, 3), read-only (computed once)."""
+        got = self.__dict__.get("_frames")
+        if got is None:
+            got = self.__dict__["_frames"] = tangent_frames(np.asarray(self.normals))
+            got.setflags(write=False)
+        return got
 
     def required_wrench(self) -> NDArray[np.float64]:
         """Right-hand sides ``w`` of ``G x = w`` (Eqs 8-9), shape (B, 6) [N, N m]."""

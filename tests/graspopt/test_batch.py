@@ -111,6 +111,26 @@ def test_every_array_is_checked_at_the_boundary():
         go.GraspBatch(pos, nrm, free_positions=np.zeros((5, 1, 3)))
 
 
+def test_checked_numbers_cannot_change_afterwards():
+    # the batch keeps read-only copies: changing the caller's arrays after the checks (a NaN, a
+    # normal that is no longer a unit vector) changes nothing, and the stored ones refuse writes
+    rng = np.random.default_rng(4)
+    ref = cylinder_batch(rng, 6, 3)
+    pos, nrm, mu = np.array(ref.positions), np.array(ref.normals), np.full((6, 3), 0.4)
+    gb = go.GraspBatch(pos, nrm, mu=mu, f_ext=[0, 0, -0.5])
+    before = gb.solve()
+    pos[0, 0, 0], nrm[1, 1] = np.nan, 3.0
+    mu[:] = -1.0
+    after = gb.solve()
+    np.testing.assert_array_equal(before.x, after.x)
+    np.testing.assert_array_equal(before.status, after.status)
+    for name in ("positions", "normals", "mu", "f_ext"):
+        with pytest.raises(ValueError, match="read-only"):
+            np.asarray(getattr(gb, name))[0] = 0.0
+    with pytest.raises(ValueError, match="read-only"):
+        gb.frames()[0, 0, 0, 0] = 0.0
+
+
 @pytest.mark.parametrize("model", ["point", "soft_linear", "soft_elliptic"])
 def test_infeasible_rows_are_proven_like_every_backend(model):
     pytest.importorskip("numba")
