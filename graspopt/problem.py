@@ -304,19 +304,23 @@ class GraspProblem:
         """
         G = self.__dict__.get("_G")
         if G is None:
-            frames = np.stack([c.frame for c in self.contacts])  # (N, 3, 3)
-            pos = np.stack([c.position for c in self.contacts])  # (N, 3)
-            x, y, z = pos[:, 0, None], pos[:, 1, None], pos[:, 2, None]
-            fx, fy, fz = frames[:, 0, :], frames[:, 1, :], frames[:, 2, :]
-            moments = np.stack([y * fz - z * fy, z * fx - x * fz, x * fy - y * fx], axis=1)
-            blocks = np.concatenate([frames, moments], axis=1)
-            G = np.zeros((6, self.n_vars))
+            # written out on Python floats from each contact's packed row (frame row-major,
+            # position): a few small contacts cost ~40 us through numpy's per-call overhead, this
+            # a quarter of it, with the same bits (the batch path computes r x column the same way)
+            rows: list[list[float]] = [[0.0] * self.n_vars for _ in range(6)]
+            f0, f1, f2, m0, m1, m2 = rows
             k = 0
-            for i, c in enumerate(self.contacts):
-                G[:, k : k + 3] = blocks[i]
+            for c in self.contacts:
+                v = c._row.tolist()
+                px, py, pz = v[9], v[10], v[11]
+                for j in range(3):
+                    fx, fy, fz = v[j], v[3 + j], v[6 + j]  # column j of the frame
+                    f0[k + j], f1[k + j], f2[k + j] = fx, fy, fz
+                    m0[k + j], m1[k + j], m2[k + j] = py * fz - pz * fy, pz * fx - px * fz, px * fy - py * fx
                 if c.model.has_torsion:
-                    G[3:, k + 3] = c.normal
+                    m0[k + 3], m1[k + 3], m2[k + 3] = c.normal.tolist()
                 k += c.n_vars
+            G = np.array(rows)
             G.setflags(write=False)
             self.__dict__["_G"] = G  # frozen dataclass: cache outside the fields
         return G
