@@ -51,7 +51,7 @@ from .settings import (
     S_STEP_FRAC,
 )
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", **INNER)
+_jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
 _entry = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 
 

@@ -10,7 +10,7 @@ from .cones import apply_h
 from .ldl import ldl_solve
 from .settings import FASTMATH, INNER
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", **INNER)
+_jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
 
 # ----------------------------------------------------------------------------------------
 # KKT assembly, multiply and refined solve

@@ -44,7 +44,7 @@ from .settings import (
 
 __all__ = ["finish", "refill", "residuals"]
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", **INNER)
+_jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
 
 
 @_jit

@@ -9,7 +9,7 @@ from numba import njit
 
 from .settings import FASTMATH, INNER
 
-_jit = njit(cache=True, fastmath=FASTMATH, error_model="numpy", **INNER)
+_jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
 
 
 # ----------------------------------------------------------------------------------------

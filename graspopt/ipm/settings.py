@@ -16,8 +16,12 @@ __all__ = ["DEFAULTS", "FASTMATH", "INVALID_DATA", "N_INFO", "N_SETTINGS", "SETT
 #: vectorise; no "nnan"/"ninf", so infinity and NaN checks keep their meaning
 FASTMATH = {"contract", "reassoc", "nsz"}
 #: numba options of the functions only compiled code calls: no CPython wrapper to build (it
-#: cut the kernel's first compile by about a third); the entry points keep theirs
-INNER: dict[str, Any] = {"no_cpython_wrapper": True, "_nrt": False}
+#: cut the kernel's first compile by about a third); no NRT reference counting (each call
+#: increfed and decrefed every array argument: about 15 % of a one-lane solve; these functions
+#: allocate nothing); not cached on their own (the entry point's cached object code holds them,
+#: and writing each one's object code to the cache as well cost about 2 s of every compile).
+#: The entry points (``_entry``) keep their wrappers, NRT and cache.
+INNER: dict[str, Any] = {"no_cpython_wrapper": True, "_nrt": False, "cache": False}
 
 #: status codes (names in :data:`STATUS_NAMES`)
 SOLVED, PINF, DINF, MAXIT, NUMERR, ASOLVED, APINF, ADINF, INSUFF = range(9)
