@@ -73,7 +73,7 @@ def solve_batch(tag, st, batch, settings, out):
     L = len(tag)  # lanes: a tuple's length is a compile-time constant
     # ---- work arrays (dim, L), allocated once
     Kx = np.zeros((Ki.size, L))
-    Lx = np.zeros((max(Lp[nk], 1), L))
+    Lx = np.zeros((max(Li.size, 1), L))  # Li.size = Lp[nk] (unsigned: no mixing with 1)
     D = np.zeros((nk, L))
     Y = np.zeros((nk, L))
     dwork = np.zeros(L)

@@ -62,11 +62,12 @@ def kkt_mul(tag, v, out, kkt, tmp):
     for r in range(n, n + m):
         for lane in range(L):
             out[r, lane] = -out[r, lane]
+    vr, outr = v[n:], out[n:]  # the row block (A's row indices are unsigned: no n + r)
     for k in range(a_rows.size):
-        r, c = n + a_rows[k], a_cols[k]
+        r, c = a_rows[k], a_cols[k]
         for lane in range(L):
-            out[c, lane] += av[k, lane] * v[r, lane]
-            out[r, lane] += av[k, lane] * v[c, lane]
+            out[c, lane] += av[k, lane] * vr[r, lane]
+            outr[r, lane] += av[k, lane] * v[c, lane]
 
 
 @_jit

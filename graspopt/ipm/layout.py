@@ -22,30 +22,36 @@ __all__ = ["Batch", "Output", "Structure", "new_output", "structure_of"]
 
 F = NDArray[np.float64]
 I = NDArray[np.int64]  # noqa: E741
+U = NDArray[np.uint64]
 
 
 class Structure(NamedTuple):
-    """Per-structure arrays (see :class:`~graspopt.ipm.symbolic.KKTPattern` for each)."""
+    """Per-structure arrays (see :class:`~graspopt.ipm.symbolic.KKTPattern` for each).
+
+    The arrays used only as indices are unsigned (``uint64``): numba then emits no wrap-around
+    test for negative indices on each access (the LDL' and the solves, 30-35 % faster). Never
+    mix them with signed integers in arithmetic (numba would make the sum a float).
+    """
 
     dims: I  #: (n, m, nz, nn)
     soc_start: I
     soc_dim: I
-    a_rows: I  #: COO rows of A
-    a_cols: I  #: COO columns of A
+    a_rows: U  #: COO rows of A
+    a_cols: U  #: COO columns of A
     q: F  #: (n,) linear cost
-    Kp: I
-    Ki: I
-    perm: I
+    Kp: U
+    Ki: U
+    perm: U
     sign: F
-    pos_a: I
-    pos_diag: I
-    pos_soc: I
+    pos_a: U
+    pos_diag: U
+    pos_soc: U
     pos_soc_ptr: I
-    Lp: I
-    Li: I
-    rp_ptr: I
-    rp_i: I
-    rp_pos: I
+    Lp: U
+    Li: U
+    rp_ptr: U
+    rp_i: U
+    rp_pos: U
 
 
 class Batch(NamedTuple):
@@ -74,11 +80,15 @@ class Output(NamedTuple):
 
 
 def structure_of(pat: KKTPattern) -> Structure:
-    """Return the kernel's :class:`Structure` of a pattern."""
+    """Return the kernel's :class:`Structure` of a pattern (index arrays as ``uint64``)."""
+
+    def u(a: NDArray[np.int64]) -> U:
+        return np.ascontiguousarray(a, dtype=np.uint64)
+
     return Structure(
-        pat.dims, pat.soc_start, pat.soc_dim, pat.prog.rows, pat.prog.cols, pat.prog.q, pat.Kp, pat.Ki,
-        pat.perm, pat.sign, pat.pos_a, pat.pos_diag, pat.pos_soc, pat.pos_soc_ptr, pat.Lp, pat.Li,
-        pat.rp_ptr, pat.rp_i, pat.rp_pos,
+        pat.dims, pat.soc_start, pat.soc_dim, u(pat.prog.rows), u(pat.prog.cols), pat.prog.q, u(pat.Kp),
+        u(pat.Ki), u(pat.perm), pat.sign, u(pat.pos_a), u(pat.pos_diag), u(pat.pos_soc), pat.pos_soc_ptr,
+        u(pat.Lp), u(pat.Li), u(pat.rp_ptr), u(pat.rp_i), u(pat.rp_pos),
     )  # fmt: skip
 
 
