@@ -148,6 +148,9 @@ def solve_batch(tag, st, batch, settings, out):
     tmp = np.zeros((4, L))
     work = (wv, res, corr, kv, nres, prev, tolv, tmp)
     nxt = np.int64(0)  # next problem to load (not a literal 0: refill would compile twice)
+    # the row blocks of the KKT vectors as views (indexed from 0: no wrap-around test on n + r)
+    rhs_z, rhs2_z, sol1_z, sol2_z = rhs[n:], rhs2[n:], sol1[n:], sol2[n:]
+    s_c, z_c = s[nz:], z[nz:]  # the cone rows
 
     # start of every problem: x = 0, s = z = e (the cones' identity), tau = kappa = 1: there the
     # Nesterov-Todd scaling is the identity, so a new problem takes its first step in the pass
@@ -180,8 +183,8 @@ def solve_batch(tag, st, batch, settings, out):
                 rhs2[j, lane] = -rx[j, lane]
         for r in range(m):
             for lane in range(L):
-                rhs[n + r, lane] = bv[r, lane]
-                rhs2[n + r, lane] = -rz[r, lane] + (s[r, lane] if r >= nz else 0.0)
+                rhs_z[r, lane] = bv[r, lane]
+                rhs2_z[r, lane] = -rz[r, lane] + (s[r, lane] if r >= nz else 0.0)
         for k in range(nk):
             pk = perm[k]
             for lane in range(L):
@@ -208,10 +211,10 @@ def solve_batch(tag, st, batch, settings, out):
                 den[lane] += (q[j] + 2.0 * px[j, lane] / tau[lane]) * sol1[j, lane]
         for r in range(m):
             for lane in range(L):
-                den[lane] += bv[r, lane] * sol1[n + r, lane]
-        for r in range(nz, m):
+                den[lane] += bv[r, lane] * sol1_z[r, lane]
+        for r in range(m - nz):
             for lane in range(L):
-                mu[lane] += s[r, lane] * z[r, lane]
+                mu[lane] += s_c[r, lane] * z_c[r, lane]
         for lane in range(L):
             mu[lane] /= nu
         for phase in range(2):
@@ -246,7 +249,7 @@ def solve_batch(tag, st, batch, settings, out):
                         rhs[j, lane] = -(1.0 - sigma[lane]) * rx[j, lane]
                 for r in range(m):
                     for lane in range(L):
-                        rhs[n + r, lane] = -(1.0 - sigma[lane]) * rz[r, lane] + t3[r, lane]
+                        rhs_z[r, lane] = -(1.0 - sigma[lane]) * rz[r, lane] + t3[r, lane]
                 refined_solve(tag, patf, kkt, rhs, sol2, work, ir, need)
             for lane in range(L):
                 dtau[lane] = -(1.0 - sigma[lane]) * rtau[lane] + dkap[lane] / tau[lane]
@@ -255,7 +258,7 @@ def solve_batch(tag, st, batch, settings, out):
                     dtau[lane] -= (q[j] + 2.0 * px[j, lane] / tau[lane]) * sol2[j, lane]
             for r in range(m):
                 for lane in range(L):
-                    dtau[lane] -= bv[r, lane] * sol2[n + r, lane]
+                    dtau[lane] -= bv[r, lane] * sol2_z[r, lane]
             for lane in range(L):
                 dtau[lane] /= den[lane]
                 dkappa[lane] = -(dkap[lane] + kappa[lane] * dtau[lane]) / tau[lane]
@@ -269,7 +272,7 @@ def solve_batch(tag, st, batch, settings, out):
                     dx[j, lane] = sol2[j, lane] + dtau[lane] * sol1[j, lane]
             for r in range(m):
                 for lane in range(L):
-                    dz[r, lane] = sol2[n + r, lane] + dtau[lane] * sol1[n + r, lane]
+                    dz[r, lane] = sol2_z[r, lane] + dtau[lane] * sol1_z[r, lane]
             apply_h(tag, dz, ds, nz, nn, soc_start, soc_dim, w, eta, tmp)
             for r in range(m):
                 for lane in range(L):
