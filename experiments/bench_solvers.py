@@ -45,6 +45,7 @@ MODELS = ("point", "soft_linear", "soft_elliptic")
 SIZES = (2, 4, 6, 8)
 TIME_LIMIT = 1.0
 SHIFT = 1e-5
+CHUNK = 50  # problems per one-by-one timing chunk (batched section)
 ROOT = Path(__file__).resolve().parent
 
 
@@ -204,6 +205,7 @@ def batched_section(batch: int, seed: int) -> list[str]:
     }
     counts = {"native": k1, "clarabel": k1, "cvxpy": min(batch, 100)}
     rows: dict[str, tuple[float, int, list[go.Solution]]] = {}
+    best: dict[tuple[str, int], tuple[float, list[go.Solution]]] = {}
     t_gb = t_kernel = t_outer = t_many = np.inf
     for _ in range(3):
         t0 = time.perf_counter()
@@ -215,15 +217,23 @@ def batched_section(batch: int, seed: int) -> list[str]:
         t0 = time.perf_counter()
         many = go.solve_many(probs, backend="native")
         t_many = min(t_many, time.perf_counter() - t0)
-        for name, s in solvers.items():
-            s.solve(probs[0])
-            sols = []
-            t0 = time.perf_counter()
-            for p in probs[: counts[name]]:
-                sols.append(s.solve(p))
-            dt = time.perf_counter() - t0
-            if name not in rows or dt < rows[name][0]:
-                rows[name] = (dt, counts[name], sols)
+        # one by one: chunks of 50 problems, the solvers alternating chunk by chunk, each chunk's
+        # best time over the rounds (a slow spell of the machine hits one chunk, not one solver)
+        for c0 in range(0, max(counts.values()), CHUNK):
+            for name, s in solvers.items():
+                chunk = probs[c0 : min(c0 + CHUNK, counts[name])]
+                if not chunk:
+                    continue
+                s.solve(chunk[0])
+                t0 = time.perf_counter()
+                sols = [s.solve(p) for p in chunk]
+                dt = time.perf_counter() - t0
+                key = (name, c0)
+                if key not in best or dt < best[key][0]:
+                    best[key] = (dt, sols)
+    for name in solvers:
+        keys = sorted(k for k in best if k[0] == name)
+        rows[name] = (sum(best[k][0] for k in keys), counts[name], [x for k in keys for x in best[k][1]])
     gb_sols = r.to_solutions()
     ref = rows["clarabel"][2]
     agree = sum(
