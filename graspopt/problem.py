@@ -305,22 +305,19 @@ class GraspProblem:
         G = self.__dict__.get("_G")
         if G is None:
             # written out on Python floats from each contact's packed row (frame row-major,
-            # position): a few small contacts cost ~40 us through numpy's per-call overhead, this
-            # a quarter of it, with the same bits (the batch path computes r x column the same way)
-            rows: list[list[float]] = [[0.0] * self.n_vars for _ in range(6)]
-            f0, f1, f2, m0, m1, m2 = rows
-            k = 0
+            # position), column by column: a few small contacts cost ~45 us through numpy's
+            # per-call overhead, this a quarter of it, with the same bits (the batch path computes
+            # r x column the same way; a torsion's moment rows are the frame's normal column)
+            cols: list[tuple[float, ...]] = []
+            put = cols.append
             for c in self.contacts:
-                v = c._row.tolist()
-                px, py, pz = v[9], v[10], v[11]
-                for j in range(3):
-                    fx, fy, fz = v[j], v[3 + j], v[6 + j]  # column j of the frame
-                    f0[k + j], f1[k + j], f2[k + j] = fx, fy, fz
-                    m0[k + j], m1[k + j], m2[k + j] = py * fz - pz * fy, pz * fx - px * fz, px * fy - py * fx
+                f0, f1, f2, f3, f4, f5, f6, f7, f8, px, py, pz = c._row.tolist()[:12]
+                put((f0, f3, f6, py * f6 - pz * f3, pz * f0 - px * f6, px * f3 - py * f0))
+                put((f1, f4, f7, py * f7 - pz * f4, pz * f1 - px * f7, px * f4 - py * f1))
+                put((f2, f5, f8, py * f8 - pz * f5, pz * f2 - px * f8, px * f5 - py * f2))
                 if c.model.has_torsion:
-                    m0[k + 3], m1[k + 3], m2[k + 3] = c.normal.tolist()
-                k += c.n_vars
-            G = np.array(rows)
+                    put((0.0, 0.0, 0.0, f0, f3, f6))
+            G = np.array(cols).T.copy()
             G.setflags(write=False)
             self.__dict__["_G"] = G  # frozen dataclass: cache outside the fields
         return G
