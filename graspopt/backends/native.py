@@ -324,6 +324,7 @@ class NativeSolver(ReusableSolver):
         # the boundary can stall), every solve refined against the unregularised KKT matrix,
         # Clarabel's smaller static regularisation
         redo = np.flatnonzero((out[5] > 2) & (out[5] != INVALID_DATA))
+        cold = np.zeros(redo.size, np.bool_)
         if redo.size and self.options["iterative_refinement"] != "always":
             st = self._settings.copy()
             st[SETTING_KEYS.index("iterative_refinement")] = _IR_CODE["always"]
@@ -331,11 +332,19 @@ class NativeSolver(ReusableSolver):
                 10.0, st[SETTING_KEYS.index("iterative_refinement_max_iter")]
             )
             st[SETTING_KEYS.index("static_regularization_constant")] = 1e-8
-            cold = np.zeros(redo.size, np.bool_)
             again = self._run(st, A_vals[redo], b[redo], p_diag[redo], cold, X0[redo], S0[redo], Z0[redo])
-            better = np.isin(again[5], (0, 1, 2)) | (again[5] == out[5][redo])
-            for arr, new in zip(out, again, strict=True):
-                arr[redo[better]] = new[better]
+            self._merge(out, redo, again)
+        # third chance, for rows of a many-lane or warm-started run still not clean: a cold start
+        # with the solver's own settings through the one-lane kernel (compiled on its own, it
+        # rounds differently; a problem that stalled in a lane of 64, and whose refined retry
+        # failed, was seen to solve there in 10 iterations)
+        redo = redo[(out[5][redo] > 2)]
+        if redo.size and self.engine == "numba" and (B >= SMALL_BATCH or warm[redo].any()):
+            cold = np.zeros(redo.size, np.bool_)
+            again = self._run(
+                self._settings, A_vals[redo], b[redo], p_diag[redo], cold, X0[redo], S0[redo], Z0[redo], lanes=1
+            )
+            self._merge(out, redo, again)
         x, s_, z, tau, kappa, status, iters, info = out
         # an answer with non-finite numbers (overflow inside the iteration) is never "solved"
         broken = ((status == 0) | (status == 5)) & ~(
@@ -356,20 +365,35 @@ class NativeSolver(ReusableSolver):
         X0: NDArray[np.float64],
         S0: NDArray[np.float64],
         Z0: NDArray[np.float64],
+        lanes: int | None = None,
     ) -> tuple[NDArray[Any], ...]:
-        """One engine call; returns ``(x, s, z, tau, kappa, status, iterations, info)``."""
+        """One engine call; returns ``(x, s, z, tau, kappa, status, iterations, info)``.
+
+        ``lanes`` forces the compiled kernel's lane count (default: one lane for batches under
+        :data:`SMALL_BATCH`, else the ``lanes`` option).
+        """
         pat = self.pattern
         n, m = int(pat.dims[0]), int(pat.dims[1])
         B = A_vals.shape[0]
         out = new_output(B, n, m)
         batch = Batch(A_vals, b, p_diag, warm, X0, S0, Z0)
         if self.engine == "numba":
-            self._kernel(1 if B < SMALL_BATCH else int(self.options["lanes"]), batch, settings, out)
+            if lanes is None:
+                lanes = 1 if B < SMALL_BATCH else int(self.options["lanes"])
+            self._kernel(lanes, batch, settings, out)
         else:
             from ..ipm import numpy_engine
 
             numpy_engine.solve_batch(pat, batch, settings, out)
         return tuple(out)
+
+    @staticmethod
+    def _merge(out: tuple[NDArray[Any], ...], rows: NDArray[np.int64], again: tuple[NDArray[Any], ...]) -> None:
+        """Take a retry's answers for ``rows`` where they are clean or end as the first try did."""
+        status = out[5][rows]
+        better = np.isin(again[5], (0, 1, 2)) | (again[5] == status)
+        for arr, new in zip(out, again, strict=True):
+            arr[rows[better]] = new[better]
 
     def _kernel(self, lanes: int, batch: Batch, settings: NDArray[np.float64], out: Output) -> None:
         """Run the compiled kernel of ``lanes`` lanes (saying so when it has to be compiled first)."""

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import graspopt as go
@@ -26,8 +26,25 @@ def test_registered_first_and_used_by_solve():
     assert go.solve(p).backend == "native"
 
 
+def _within_perturbation(a: go.Solution, b: go.Solution, rel: float = 1e-6) -> bool:
+    """Whether two optima agree up to ``rel`` plus what each one's equilibrium residual can buy.
+
+    Both answers solve the equilibrium rows only to their tolerance; an answer with residual r
+    is the exact optimum of the problem with the wrench moved by r, whose optimal value differs
+    by about y'r (y the equilibrium multipliers). On a nearly degenerate grasp y is large (6e4
+    for a moment about the line through two soft contacts), so a 5e-9 N m residual moves the
+    optimum by 3e-4: both answers are right.
+    """
+    slack = rel * max(1.0, abs(b.objective))
+    ra = np.abs(np.concatenate([a.residuals.force, a.residuals.moment]))
+    rb = np.abs(np.concatenate([b.residuals.force, b.residuals.moment]))
+    slack += float(np.abs(b.conic[1][:6]) @ ra + np.abs(a.conic[1][:6]) @ rb)
+    return abs(a.objective - b.objective) <= slack
+
+
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 100_000), n=st.integers(2, 8), model=st.sampled_from(MODELS), obj=st.integers(0, 2))
+@example(seed=89866, n=2, model="soft_linear", obj=0)  # nearly degenerate: y about 6e4 (see above)
 def test_agrees_with_clarabel_on_feasible(seed, n, model, obj):
     p = random_feasible(np.random.default_rng(seed), n, model, OBJECTIVES[obj])
     # max margin: Clarabel's default gap tolerance leaves the margin up to 4e-5 short on
@@ -38,7 +55,7 @@ def test_agrees_with_clarabel_on_feasible(seed, n, model, obj):
     assert ref.status is Status.OPTIMAL
     assert sol.status is Status.OPTIMAL, sol.raw_status
     assert sol.residuals.max <= 1e-7
-    assert _same_objective(sol, ref), (sol.objective, ref.objective)
+    assert _within_perturbation(sol, ref), (sol.objective, ref.objective)
 
 
 @settings(max_examples=20, deadline=None)
