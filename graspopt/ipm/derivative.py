@@ -19,11 +19,14 @@ complementary, 3 singular Schur complement (left to the reference's least square
 
 from __future__ import annotations
 
+import sys
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
+from . import settings
+from .cache import key_on_sources
 from .settings import FASTMATH, INNER
 
 _jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
@@ -370,3 +373,8 @@ def normal_sources(normals: np.ndarray, positions: np.ndarray, torsion: np.ndarr
                     val[r, p, 15 + c] = px * x1 - py * x0
                 if torsion[i]:
                     val[r, p, 18], val[r, p, 19], val[r, p, 20] = e0, e1, e2
+
+
+# the cached entry points hold the code of this module's inner functions and the settings
+for _entry_point in (force_derivatives, normal_sources):
+    key_on_sources(_entry_point, [sys.modules[__name__], settings])

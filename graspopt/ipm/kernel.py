@@ -27,10 +27,13 @@ large one).
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 from numba import njit
 
+from . import cones, kkt, lanes, layout, ldl, settings
+from .cache import key_on_sources
 from .cones import add_e, apply_h, apply_w, circ, inv_circ, nt_scaling, step_to_boundary
 from .kkt import fill_h, refine, refined_solve
 from .lanes import finish, refill, residuals
@@ -314,3 +317,7 @@ def solve_batch(tag, st, batch, settings, out):
             if alpha[lane] > 0.0:
                 tau[lane] += alpha[lane] * dtau[lane]
                 kappa[lane] += alpha[lane] * dkappa[lane]
+
+
+# the cached solve_batch holds the code of every module above: key its cache on all of them
+key_on_sources(solve_batch, [sys.modules[__name__], cones, kkt, lanes, layout, ldl, settings])
