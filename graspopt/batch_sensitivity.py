@@ -149,19 +149,18 @@ def batch_sensitivities(result: BatchResult) -> BatchSensitivities:
     A_vals, b = result.conic_data
     order, starts, targets, Mb, coef, cone = _maps(st)
     sign = -1.0 if st.objective is ObjectiveKind.MAX_MARGIN else 1.0
-    na = 6 * nx + 4 * N + 1
-    g_src = np.zeros((B, na))
+    o = 6 * nx  # the sources after the grasp matrix: mu, mu_t, 1/mu, 1/mu_t, 1
+    g_src = np.zeros((B, 4 * N + 1))
     # np.take gathers columns several times faster than fancy indexing
     terms = coef * np.take(z, prog.rows[order], axis=1) * np.take(x, prog.cols[order], axis=1)
-    g_src[:, targets] = sign * np.add.reduceat(terms, starts, axis=1)
+    g_src[:, targets - o] = sign * np.add.reduceat(terms, starts, axis=1)
     g_b = sign * (-(z @ Mb))
     # the grasp matrix's entries G[r, c] have the gradient z_r x_c (equilibrium rows, coefficient
     # 1), so per contact the chain rule collapses to vectors: with the world force f_i = R_i x_i
     # and lam = (lam_f, lam_m) = sign z[:6],
     #   d value / d r_i = f_i x lam_m,   d value / d n_i = sum_c x_c dR_c' u_i (+ tau_i lam_m),
     #   u_i = lam_f + lam_m x r_i  (frame_gradient contracts dR without forming it)
-    o = 6 * nx
-    mu_g, mut_g, imu_g, imut_g = (g_src[:, o + q * N : o + (q + 1) * N] for q in range(4))
+    mu_g, mut_g, imu_g, imut_g = (g_src[:, q * N : (q + 1) * N] for q in range(4))
     mu, mut = np.asarray(gb.mu), np.asarray(gb.mu_t)
     pos_in, nrm_in = np.asarray(gb.positions), np.asarray(gb.normals)
     R = result.frames  # (B, N, 3, 3)
