@@ -19,6 +19,8 @@ import os
 import time
 from dataclasses import replace
 from datetime import date
+from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -38,12 +40,18 @@ def make(B: int, seed: int = 0) -> go.GraspBatch:
     )  # fmt: skip
 
 
-def best(fn, rounds: int = 3) -> float:
-    t = np.inf
+def interleaved(fns: dict[str, Any], rounds: int = 5) -> dict[str, float]:
+    """Best time of each callable over ``rounds`` rounds that run them all in turn [s].
+
+    Interleaved so that a slow spell of this noisy machine hits every path alike (ratios are
+    what the targets are about).
+    """
+    t = dict.fromkeys(fns, np.inf)
     for _ in range(rounds):
-        t0 = time.perf_counter()
-        fn()
-        t = min(t, time.perf_counter() - t0)
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            t[name] = min(t[name], time.perf_counter() - t0)
     return t
 
 
@@ -61,13 +69,17 @@ def main() -> None:
     assert first.ok.all(), "the benchmark set must be feasible"
     clar = go.make_solver(probs[0], "clarabel")
     n_cl = min(1000, B)
-    t = {
-        "GraspBatch.solve (arrays -> forces, margins)": best(lambda: (r := gb.solve(), r.forces, r.margins)),
-        "native kernel on prepared arrays": best(lambda: native.solve_arrays(*arrays)),
-        "solve_many (GraspProblem list -> Solutions)": best(lambda: go.solve_many(probs, backend="native")),
-    }
-    t_cl = best(lambda: [clar.solve(p) for p in probs[:n_cl]]) / n_cl
-    t_grad = best(lambda: first.sensitivities())
+    t = interleaved(
+        {
+            "GraspBatch.solve (arrays -> forces, margins)": lambda: (r := gb.solve(), r.forces, r.margins),
+            "native kernel on prepared arrays": lambda: native.solve_arrays(*arrays),
+            "solve_many (GraspProblem list -> Solutions)": lambda: go.solve_many(probs, backend="native"),
+            "clarabel": lambda: [clar.solve(p) for p in probs[:n_cl]],
+            "gradients": lambda: first.sensitivities(),
+        }
+    )
+    t_cl = t.pop("clarabel") / n_cl
+    t_grad = t.pop("gradients")
     print(f"# Batched grasp force optimisation ({date.today()}, {os.cpu_count()} cores, one used), B = {B}\n")
     print("| path | solves/s | us per solve | vs reused clarabel |")
     print("|---|---:|---:|---:|")
@@ -86,7 +98,8 @@ def main() -> None:
     res = sq.solve()
     for name in GROUPS:  # compile / load outside the timing
         res.force_jacobian(name)
-    t_sq = best(lambda: sq.solve())
+    tj_all = interleaved({"solve": sq.solve, **{name: partial(res.force_jacobian, name) for name in GROUPS}})
+    t_sq = tj_all["solve"]
     print(
         f"\nForce Jacobians of the whole batch (`BatchResult.force_jacobian(name)`, min_squared, "
         f"solve {1e3 * t_sq:.0f} ms, {int(res.ok.sum())} optimal rows):\n"
@@ -94,7 +107,7 @@ def main() -> None:
     print("| parameter group | ms | vs the solve | differentiable rows | target <= 1x |")
     print("|---|---:|---:|---:|---|")
     for name in GROUPS:
-        tj = best(lambda: res.force_jacobian(name))
+        tj = tj_all[name]
         J = res.force_jacobian(name)
         print(
             f"| {name} | {1e3 * tj:.0f} | {tj / t_sq:.2f}x | {int(J.differentiable.sum())} | "
