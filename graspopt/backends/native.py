@@ -324,7 +324,6 @@ class NativeSolver(ReusableSolver):
         # the boundary can stall), every solve refined against the unregularised KKT matrix,
         # Clarabel's smaller static regularisation
         redo = np.flatnonzero((out[5] > 2) & (out[5] != INVALID_DATA))
-        cold = np.zeros(redo.size, np.bool_)
         if redo.size and self.options["iterative_refinement"] != "always":
             st = self._settings.copy()
             st[SETTING_KEYS.index("iterative_refinement")] = _IR_CODE["always"]
@@ -332,6 +331,7 @@ class NativeSolver(ReusableSolver):
                 10.0, st[SETTING_KEYS.index("iterative_refinement_max_iter")]
             )
             st[SETTING_KEYS.index("static_regularization_constant")] = 1e-8
+            cold = np.zeros(redo.size, np.bool_)
             again = self._run(st, A_vals[redo], b[redo], p_diag[redo], cold, X0[redo], S0[redo], Z0[redo])
             self._merge(out, redo, again)
         # third chance, for rows of a many-lane or warm-started run still not clean: a cold start
