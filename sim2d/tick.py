@@ -361,6 +361,31 @@ def run_kinematic(n_warm: int, st: Any, hand: Any, c: Any, osc: Any, rec: Any, p
         finish_tick(n - n_warm, st, c, osc, rec, out)
 
 
+def _key_caches() -> None:
+    """Key numba's cache of this module's compiled functions on every source compiled into them.
+
+    numba hashes a function's own file only; the cached episode loops here also hold the code of
+    the CPG step, the finger kinematics and the kinematic plant (graspopt.ipm.cache).
+    """
+    import sys
+
+    from cpg import scalar
+    from graspopt.hand import finger
+    from graspopt.ipm.cache import key_on_sources
+
+    from .plants import kinematic
+
+    here = sys.modules.get(__name__)  # (not yet registered while python_copy executes the source)
+    if here is None:
+        return
+    for fn in list(vars(here).values()):
+        if getattr(getattr(fn, "py_func", None), "__module__", None) == __name__:
+            key_on_sources(fn, [here, scalar, finger, kinematic])
+
+
+_key_caches()
+
+
 def python_tick() -> ModuleType:
     """Return this module's source executed as plain Python (the same functions, not compiled)."""
     import sys
