@@ -23,7 +23,10 @@ def _same_objective(a: go.Solution, b: go.Solution, rel: float = 1e-6) -> bool:
 def test_registered_first_and_used_by_solve():
     assert go.available_backends()[0] == "native"
     p = random_feasible(np.random.default_rng(0), 3)
-    assert go.solve(p).backend == "native"
+    if native.numba_available():  # auto takes native for single problems once the kernel is ready
+        NativeSolver(p).solve(p)  # (compiles or loads it: the test does not depend on the order)
+    # without numba auto ranks Clarabel first (the numpy engine is slower)
+    assert go.solve(p).backend == ("native" if native.numba_available() else "clarabel")
 
 
 def _within_perturbation(a: go.Solution, b: go.Solution, rel: float = 1e-6) -> bool:
