@@ -284,16 +284,23 @@ def external_wrench(
     return -np.concatenate([f_ext, np.cross(r_ext, f_ext) + m_ext], axis=1)
 
 
-def grasp_matrices(st: Structure, frames: NDArray[np.float64], pos: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Grasp matrices ``G`` (B, 6, n_vars) of a batch: ``frames`` (B, N, 3, 3), ``pos`` (B, N, 3) [m]."""
-    # the moment rows r x (each frame column), (B, N, 3, 3), written out component by component
-    # on (B, N, 3) slices (about 2x faster than np.cross with axis arguments)
+def moment_rows(frames: NDArray[np.float64], pos: NDArray[np.float64], out: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Write ``r x`` each frame column into ``out`` (B, N, 3, 3) and return it; ``pos`` (B, N, 3) [m].
+
+    Component by component on (B, N, 3) slices (about 2x faster than ``np.cross`` with axis
+    arguments), the same arithmetic as :meth:`graspopt.GraspProblem.grasp_matrix`: the same bits.
+    """
     px, py, pz = pos[:, :, 0, None], pos[:, :, 1, None], pos[:, :, 2, None]
     fx, fy, fz = frames[:, :, 0], frames[:, :, 1], frames[:, :, 2]
-    mom = np.empty_like(frames)
-    mom[:, :, 0] = py * fz - pz * fy
-    mom[:, :, 1] = pz * fx - px * fz
-    mom[:, :, 2] = px * fy - py * fx
+    np.subtract(py * fz, pz * fy, out=out[:, :, 0])
+    np.subtract(pz * fx, px * fz, out=out[:, :, 1])
+    np.subtract(px * fy, py * fx, out=out[:, :, 2])
+    return out
+
+
+def grasp_matrices(st: Structure, frames: NDArray[np.float64], pos: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Grasp matrices ``G`` (B, 6, n_vars) of a batch: ``frames`` (B, N, 3, 3), ``pos`` (B, N, 3) [m]."""
+    mom = moment_rows(frames, pos, np.empty_like(frames))
     G = np.zeros((frames.shape[0], 6, st.n_vars))
     for i, (k, model) in enumerate(zip(st.offsets, st.models, strict=True)):
         G[:, :3, k : k + 3] = frames[:, i]
@@ -327,12 +334,7 @@ def conic_values(
     # then one gather. (No (B, 6, n) grasp matrix, mostly zeros, and no concatenation: 3x faster.)
     src = np.empty((B, 22 * N + 1))
     src[:, : 9 * N] = frames.reshape(B, 9 * N)
-    mom = src[:, 9 * N : 18 * N].reshape(B, N, 3, 3)
-    px, py, pz = pos[:, :, 0, None], pos[:, :, 1, None], pos[:, :, 2, None]
-    fx, fy, fz = frames[:, :, 0], frames[:, :, 1], frames[:, :, 2]
-    np.subtract(py * fz, pz * fy, out=mom[:, :, 0])
-    np.subtract(pz * fx, px * fz, out=mom[:, :, 1])
-    np.subtract(px * fy, py * fx, out=mom[:, :, 2])
+    moment_rows(frames, pos, src[:, 9 * N : 18 * N].reshape(B, N, 3, 3))
     src[:, 18 * N : 19 * N] = mu
     src[:, 19 * N : 20 * N] = mut
     with np.errstate(divide="ignore"):
