@@ -59,6 +59,7 @@ from ..problem import GraspProblem, ObjectiveKind
 from ..solution import Solution
 from ._base import ReusableSolver, check_options
 from ._conic import assemble, batch_values
+from ._gather_one import OneGather
 from ._interpret import interpret
 
 __all__ = ["DEFAULTS", "NativeResult", "NativeSolver", "STATUS_NAMES"]
@@ -261,7 +262,7 @@ class NativeSolver(ReusableSolver):
             [_IR_CODE[opts[k]] if k == "iterative_refinement" else float(opts[k]) for k in SETTING_KEYS]
         )
         self.last: NativeResult | None = None
-        self._one: tuple[NDArray[np.float64], Batch] | None = None  # buffers of single solves
+        self._one: tuple[NDArray[np.float64], Batch, OneGather] | None = None  # buffers of single solves
 
     # ------------------------------------------------------------------ arrays in, arrays out
     def arrays(
@@ -413,39 +414,39 @@ class NativeSolver(ReusableSolver):
         """Solve one problem; ``warm_start=True`` starts from this solver's previous answer."""
         self.check(problem)
         t0 = time.perf_counter()
-        data = assemble(problem)
         warm = self.last if warm_start and self.last is not None and self.last.x.shape[0] == 1 else None
         if warm is None and self.engine == "numba":
-            res = self._solve_one(data.vals, data.b, data.p_diag)
+            res = self._solve_one(problem)
         else:
+            data = assemble(problem)
             res = self.solve_arrays(data.vals[None, :], data.b[None, :], data.p_diag[None, :], warm)
         return self._solution(problem, res, 0, time.perf_counter() - t0)
 
-    def _solve_one(self, a: NDArray[np.float64], b: NDArray[np.float64], p: NDArray[np.float64]) -> NativeResult:
+    def _solve_one(self, problem: GraspProblem) -> NativeResult:
         """:meth:`solve_arrays` of one cold-started problem, without the batch machinery around it.
 
-        The numbers go into buffers kept by the solver (one finiteness test for all of them);
-        an answer that is not clean (status above ``DualInfeasible``, or non-finite numbers) and
-        a row with non-finite numbers take the general path instead, so the result is always
+        The numbers are gathered straight into buffers kept by the solver (:class:`OneGather`:
+        the same bits as :func:`assemble`) and tested for finiteness in one sum; an answer
+        that is not clean (status above ``DualInfeasible``, or non-finite numbers) and a
+        problem with non-finite numbers take the general path instead, so the result is always
         the one :meth:`solve_arrays` gives.
         """
         one = self._one
         if one is None:
-            nnz, m, n = a.size, b.size, p.size
+            nnz, m, n = self.pattern.pos_a.size, int(self.pattern.dims[1]), int(self.pattern.dims[0])
             buf = np.zeros(nnz + m + n)
             views = (buf[:nnz].reshape(1, nnz), buf[nnz : nnz + m].reshape(1, m), buf[nnz + m :].reshape(1, n))
             one = self._one = (
                 buf,
                 Batch(*views, np.zeros(1, np.bool_), np.zeros((1, n)), np.zeros((1, m)), np.zeros((1, m))),
+                OneGather(self.pattern.prog, self.structure),
             )
-        buf, batch = one
-        batch.A_vals[0] = a
-        batch.B_vals[0] = b
-        batch.P_vals[0] = p
+        buf, batch, gather = one
+        gather.fill(problem, buf)
         if not math.isfinite(buf.sum()):  # NaN / Inf (or an overflowing sum): the exact checks
-            return self.solve_arrays(a[None, :], b[None, :], p[None, :])
+            return self.solve_arrays(batch.A_vals.copy(), batch.B_vals.copy(), batch.P_vals.copy())
         t0 = time.perf_counter()
-        out = new_output(1, p.size, b.size)
+        out = new_output(1, batch.P_vals.shape[1], batch.B_vals.shape[1])
         entry = _ENTRY.get("one")
         if entry is not None:  # the compiled entry point: no type dispatch (all arrays are ours)
             entry((0,), self._structure, batch, self._settings, out)
@@ -459,7 +460,7 @@ class NativeSolver(ReusableSolver):
         if code > 2 or (
             code in (0, 5) and not (tau > 0 and math.isfinite(out.X.sum() + out.S.sum() + out.Z.sum() + tau))
         ):
-            return self.solve_arrays(a[None, :], b[None, :], p[None, :])
+            return self.solve_arrays(batch.A_vals.copy(), batch.B_vals.copy(), batch.P_vals.copy())
         res = NativeResult(*out, seconds=time.perf_counter() - t0)
         self.last = res
         return res

@@ -105,31 +105,32 @@ def test_batch_equals_one_by_one():
 
 
 @pytest.mark.skipif(not native.numba_available(), reason="the one-problem path is the compiled engine's")
-@pytest.mark.parametrize("case", ["feasible", "infeasible", "nan", "max_iter"])
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+@pytest.mark.parametrize("case", ["feasible", "infeasible", "overflow", "max_iter"])
 def test_single_solve_path_equals_solve_arrays(case):
-    # NativeSolver.solve takes a short path for one cold-started problem (buffers kept by the
-    # solver, no batch machinery); its answer must be the general path's, bit for bit, including
-    # the rows it hands over to it (non-finite numbers, unclean answers retried)
+    # NativeSolver.solve takes a short path for one cold-started problem (its numbers gathered
+    # into buffers kept by the solver, no batch machinery); its answer must be the general
+    # path's on assemble()'s numbers, bit for bit, including the rows it hands over to it
+    # (non-finite numbers, unclean answers retried)
     from graspopt.backends._conic import assemble
 
     rng = np.random.default_rng(21)
     p = random_feasible(rng, 4, "soft_elliptic") if case != "infeasible" else random_infeasible(rng, 4, "soft_elliptic")
+    if case == "overflow":  # finite inputs whose moment r_ext x f_ext overflows to inf
+        p = GraspProblem(p.contacts, f_ext=[1e300, 0.0, 0.0], r_ext=[0.0, 1e300, 0.0])
     opts = {"max_iter": 3} if case == "max_iter" else {}
     solver = NativeSolver(p, **opts)
     d = assemble(p)
-    if case == "nan":
-        d.b[0] = np.nan
     for _ in range(2):  # twice: the kept buffers must not carry anything over
-        short = solver._solve_one(d.vals, d.b, d.p_diag)
+        short = solver._solve_one(p)
         full = NativeSolver(p, **opts).solve_arrays(d.vals[None], d.b[None], d.p_diag[None])
         for f in ("x", "s", "z", "tau", "kappa", "status", "iterations", "info"):
             np.testing.assert_array_equal(getattr(short, f), getattr(full, f), err_msg=f)
     assert solver.last is short
-    expect = {"feasible": "Solved", "infeasible": "PrimalInfeasible", "nan": "InvalidData", "max_iter": None}[case]
-    if expect is not None:
-        assert short.names == [expect]
-    if case != "nan":  # (the problem itself has finite numbers)
-        assert solver.solve(p).iterations == int(short.iterations[0])
+    expect = {"feasible": "Solved", "infeasible": "PrimalInfeasible", "overflow": "InvalidData", "max_iter": None}
+    if expect[case] is not None:
+        assert short.names == [expect[case]]
+    assert solver.solve(p).iterations == int(short.iterations[0])
 
 
 def test_solve_many_groups_structures_in_order():

@@ -1,0 +1,83 @@
+"""One problem's conic numbers into one buffer with one gather and one multiply (native, one by one).
+
+:func:`~graspopt.backends._conic.assemble` builds ``a_source`` and ``b_source`` from lists and
+gathers each on its own (about 11 us for four contacts, most of it numpy's per-call overhead on
+tiny arrays). A solver that solves one problem after another instead keeps one source buffer
+per structure, ``[G (row-major) | the problem's packed row | w | 1/mu, 1/mu_t | 1, 0]``, fills it
+from what the problem has computed once (:meth:`~graspopt.GraspProblem.grasp_matrix`,
+``_packed``, :meth:`~graspopt.GraspProblem.required_wrench`) and gathers ``[A values | b | P
+diagonal]`` in one ``np.take`` and one multiply: about 4 us, the same coefficients and source
+numbers as :func:`~graspopt.backends._conic.assemble`, so the same bits (tested).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..problem import GraspProblem, Structure
+from ._conic import ConicProgram
+
+__all__ = ["OneGather"]
+
+
+class OneGather:
+    """Fill ``[A values (nnz) | b (m) | P diagonal (n)]`` of one problem of a structure.
+
+    Parameters
+    ----------
+    prog : ConicProgram
+        The structure's symbolic programme.
+    st : Structure
+        The structure (every problem given to :meth:`fill` must have it).
+    """
+
+    def __init__(self, prog: ConicProgram, st: Structure) -> None:
+        N, nx = st.n_contacts, st.n_vars
+        ng, npk = 6 * nx, 16 * N + 11  # grasp matrix, packed row (see GraspProblem._packed)
+        pk, w0 = ng, ng + npk  # where the packed row and the wrench start
+        inv, one = w0 + 6, w0 + 6 + 2 * N
+        self._cut = (ng, w0, inv, one)
+        self._mu = np.array([16 * i + 12 for i in range(N)] + [16 * i + 13 for i in range(N)], np.int64)
+        src = self._src = np.zeros(one + 2)
+        src[one] = 1.0  # src[one + 1] = 0: an absent quadratic cost
+        # a_source's layout (_conic.program): G, mu, mu_t, 1/mu, 1/mu_t, 1 -> this buffer's
+        mu_pos = [pk + 16 * i + 12 for i in range(N)]
+        mut_pos = [pk + 16 * i + 13 for i in range(N)]
+        a_map = np.array(list(range(ng)) + mu_pos + mut_pos + list(range(inv, inv + 2 * N)) + [one], np.int64)
+        # b_source's layout: w, f_min, f_max, budget, 0 -> this buffer's
+        b_map = np.array(
+            list(range(w0, w0 + 6))
+            + [pk + 16 * i + 14 for i in range(N)]
+            + [pk + 16 * i + 15 for i in range(N)]
+            + [pk + 16 * N + 9, one + 1],
+            np.int64,
+        )
+        p_src = np.full(prog.n, one + 1, np.int64)
+        p_coef = np.ones(prog.n)
+        p_src[prog.p_idx] = np.where(prog.p_torsion, pk + 16 * N + 10, one)  # 2 tw or 2
+        p_coef[prog.p_idx] = 2.0
+        self._idx = np.concatenate([a_map[prog.a_src], b_map[prog.b_src], p_src])
+        self._coef = np.concatenate([prog.a_coef, prog.b_coef, p_coef])
+
+    def fill(self, problem: GraspProblem, out: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Write the problem's ``[A values | b | P diagonal]`` into ``out`` and return it.
+
+        Entries are not checked here (the caller tests ``out`` for finiteness: an infinite
+        ``f_max`` or budget is gathered only when the structure has its row, i.e. never).
+        """
+        ng, w0, inv, one = self._cut
+        src = self._src
+        packed = problem._packed
+        src[:ng] = problem.grasp_matrix().ravel()
+        src[ng:w0] = packed
+        src[w0:inv] = problem.required_wrench()
+        mus = packed.take(self._mu)
+        pos = mus > 0.0
+        # 1/mu, 1/mu_t (0 where the coefficient is 0, as in a_source: never gathered then)
+        np.divide(1.0, mus, out=src[inv:one], where=pos)
+        if not pos.all():
+            src[inv:one][~pos] = 0.0
+        np.take(src, self._idx, out=out)
+        out *= self._coef
+        return out
