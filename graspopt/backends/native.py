@@ -140,23 +140,20 @@ def _cached_entry(lanes: int) -> bool:
 def in_numba_cache(disp: Any, match: Any = None) -> bool:
     """Whether numba's cache index holds an entry of the dispatcher ``disp`` for this CPU target.
 
-    ``match(signature)`` narrows it to some signatures (all by default). The target is the CPU
-    name and feature string numba's codegen would choose now, read without starting it.
+    ``match(signature)`` narrows it to some signatures (all by default). The target is the
+    codegen's own ``magic_tuple()`` (triple, CPU name, feature string), the key numba's cache
+    itself uses: read from the dispatcher's target context, which exists as soon as a function
+    is decorated (``numba.config.CPU_FEATURES`` changed afterwards, as :mod:`cpg` does to lift
+    the 256-bit preference, no longer moves it: reading the config made this check say "not
+    cached" after ``import cpg``, and print a false "compiling" line).
     """
     try:
-        import llvmlite.binding as ll
-        from numba.core import codegen
-        from numba.core import config as _config
-
-        cfg: Any = _config
-        target = (cfg.CPU_NAME or ll.get_host_cpu_name(), cfg.CPU_FEATURES or codegen.get_host_cpu_features())
+        target = tuple(disp.targetctx.codegen().magic_tuple())
         index = disp._cache._cache_file._load_index()  # numba's cache index: {(signature, target): ...}
     except Exception:  # noqa: BLE001 - an unreadable cache only means "not ready"
         return False
     return any(
-        (match is None or match(k[0])) and tuple(k[1][1:]) == target
-        for k in index
-        if isinstance(k, tuple) and len(k) >= 2
+        (match is None or match(k[0])) and tuple(k[1]) == target for k in index if isinstance(k, tuple) and len(k) >= 2
     )
 
 

@@ -31,6 +31,9 @@ def ldl_factor(tag, sym, Kx, fac, work, reg, dyn, rhs, fwd):
     eps, delta = reg
     w1, w2 = rhs
     L = len(tag)
+    if L == 1:  # (a compile-time constant: the other variant drops this branch)
+        _factor_one(sym, Kx, fac, Y, reg, dyn, rhs, fwd)
+        return
     for lane in range(L):
         dyn[lane] = False
     for k in range(nk):
@@ -74,9 +77,71 @@ def ldl_factor(tag, sym, Kx, fac, work, reg, dyn, rhs, fwd):
 
 
 @_jit
+def _factor_one(sym, Kx, fac, Y, reg, dyn, rhs, fwd):
+    """:func:`ldl_factor` of one lane: the same operations in the same order (the same bits).
+
+    With one lane the running pivot, the right-hand sides' row and the row entry ``y`` live in
+    registers (in the lane-wise loops they are arrays, which the compiler must reload after
+    every store that might alias them: a chain through memory on every row entry).
+    """
+    nk, Kp, Ki, Lp, Li, rp_ptr, rp_i, rp_pos, sign = sym
+    Lx, D = fac
+    eps, delta = reg
+    w1, w2 = rhs
+    dyn[0] = False
+    for k in range(nk):
+        for p in range(Kp[k], Kp[k + 1]):
+            Y[Ki[p], 0] = Kx[p, 0]
+        dk = Y[k, 0]
+        Y[k, 0] = 0.0
+        a1 = w1[k, 0]
+        a2 = w2[k, 0]
+        for q in range(rp_ptr[k], rp_ptr[k + 1]):
+            i = rp_i[q]
+            pend = rp_pos[q]
+            y = Y[i, 0]
+            Y[i, 0] = 0.0
+            for p in range(Lp[i], pend):
+                Y[Li[p], 0] -= Lx[p, 0] * y
+            lki = y / D[i, 0]
+            dk -= lki * y
+            Lx[pend, 0] = lki
+            if fwd:
+                a1 -= lki * w1[i, 0]
+                a2 -= lki * w2[i, 0]
+        if fwd:
+            w1[k, 0] = a1
+            w2[k, 0] = a2
+        sg = sign[k]
+        if sg * dk <= eps:  # wrong sign or too small: dynamic regularisation
+            D[k, 0] = sg * delta
+            dyn[0] = True
+        else:
+            D[k, 0] = dk
+
+
+@_jit
 def ldl_back2(tag, nk, Lp, Li, Lx, D, perm, w, out, w2, out2):  # noqa: D103
     """Finish two solves whose forward substitution was done by ``ldl_factor(fwd=True)``."""
     L = len(tag)
+    if L == 1:  # one lane: accumulate each row in registers (the same order: the same bits)
+        for j in range(nk):
+            w[j, 0] /= D[j, 0]
+            w2[j, 0] /= D[j, 0]
+        for j in range(nk - 1, -1, -1):
+            a1 = w[j, 0]
+            a2 = w2[j, 0]
+            for p in range(Lp[j], Lp[j + 1]):
+                r = Li[p]
+                lx = Lx[p, 0]
+                a1 -= lx * w[r, 0]
+                a2 -= lx * w2[r, 0]
+            w[j, 0] = a1
+            w2[j, 0] = a2
+        for k in range(nk):
+            out[perm[k], 0] = w[k, 0]
+            out2[perm[k], 0] = w2[k, 0]
+        return
     for j in range(nk):
         for lane in range(L):
             w[j, lane] /= D[j, lane]
@@ -98,6 +163,23 @@ def ldl_back2(tag, nk, Lp, Li, Lx, D, perm, w, out, w2, out2):  # noqa: D103
 @_jit
 def ldl_solve(tag, nk, Lp, Li, Lx, D, perm, rhs, out, w):  # noqa: D103
     L = len(tag)
+    if L == 1:  # one lane: each row's entry and sum in registers (the same order: the same bits)
+        for k in range(nk):
+            w[k, 0] = rhs[perm[k], 0]
+        for j in range(nk):
+            y = w[j, 0]
+            for p in range(Lp[j], Lp[j + 1]):
+                w[Li[p], 0] -= Lx[p, 0] * y
+        for j in range(nk):
+            w[j, 0] /= D[j, 0]
+        for j in range(nk - 1, -1, -1):
+            a = w[j, 0]
+            for p in range(Lp[j], Lp[j + 1]):
+                a -= Lx[p, 0] * w[Li[p], 0]
+            w[j, 0] = a
+        for k in range(nk):
+            out[perm[k], 0] = w[k, 0]
+        return
     for k in range(nk):
         for lane in range(L):
             w[k, lane] = rhs[perm[k], lane]

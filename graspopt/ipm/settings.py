@@ -12,9 +12,15 @@ from typing import Any
 
 __all__ = ["DEFAULTS", "FASTMATH", "INVALID_DATA", "N_INFO", "N_SETTINGS", "SETTING_KEYS", "STATUS_NAMES"]
 
-#: LLVM fast-math flags: reassociation and fused multiply-add let the lane reductions
-#: vectorise; no "nnan"/"ninf", so infinity and NaN checks keep their meaning
-FASTMATH = {"contract", "reassoc", "nsz"}
+#: LLVM fast-math flags: fused multiply-add only. With "reassoc" the 64-lane kernel
+#: gave other bits when compiled in the process than when loaded from numba's cache (a freshly
+#: compiled entry point calls its callees' own compiled code, a cached one the copies optimised
+#: again inside its object code; with reassociation the two round differently): measured on a
+#: 300-problem batch, every row in its last bits (tests/reliability/test_bit_identity.py). Contraction
+#: alone is deterministic and as fast here (the lane loops are element-wise: nothing needs
+#: reassociating to vectorise; "nsz" went too, it bought nothing). No "nnan"/"ninf", so infinity
+#: and NaN checks keep their meaning.
+FASTMATH = {"contract"}
 #: numba options of the functions only compiled code calls: no CPython wrapper to build (it
 #: cut the kernel's first compile by about a third); no NRT reference counting (each call
 #: increfed and decrefed every array argument: about 15 % of a one-lane solve; these functions

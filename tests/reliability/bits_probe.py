@@ -38,6 +38,25 @@ def main() -> None:
     ]
     sol = go.solve(go.GraspProblem(c, f_ext=[0, 0, -1.0], m_ext=[0, 0, 0.002]), backend="native")
     out["native"] = digest(sol.forces, np.asarray(sol.torsions, float))
+    # batches: the 64-lane kernel (and the one-lane kernel on a batch), the compiled derivatives
+    rng = np.random.default_rng(1)
+    B = 200
+    a = np.arange(4) * np.pi / 2 + rng.uniform(-0.4, 0.4, (B, 4))
+    pos = np.stack([0.03 * np.cos(a), 0.03 * np.sin(a), rng.uniform(-0.02, 0.02, (B, 4))], -1)
+    nrm = -np.stack([np.cos(a), np.sin(a), rng.uniform(-0.2, 0.2, (B, 4))], -1)
+    nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
+    gb = go.GraspBatch(
+        pos, nrm, mu=rng.uniform(0.4, 1.0, (B, 4)), models="soft_elliptic", mu_t=rng.uniform(0.002, 0.006, (B, 4)),
+        f_ext=rng.normal(0, 0.3, (B, 3)), r_ext=rng.normal(0, 0.01, (B, 3)), m_ext=rng.normal(0, 0.002, (B, 3)),
+        f_min=0.05, objective=go.Objective.min_squared(),
+    )  # fmt: skip
+    res = gb.solve()
+    out["native64"] = digest(res.forces, res.torsions)
+    out["jacobian"] = digest(res.force_jacobian("positions").value, res.force_jacobian("normals").value)
+    probs = [gb.problem(b) for b in range(40)]
+    one_lane = go.make_solver(probs[0], "native", lanes=1)
+    r1 = one_lane.solve_arrays(*one_lane.arrays(probs))
+    out["native1"] = digest(r1.x, r1.z)
     for k, v in out.items():
         print(k, v)
     sys.stdout.flush()

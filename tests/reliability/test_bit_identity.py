@@ -21,5 +21,5 @@ def test_fresh_compile_equals_cached_load(tmp_path):
         assert r.returncode == 0, r.stderr
         runs.append(dict(line.split() for line in r.stdout.splitlines()))
     assert any((tmp_path / "numba-cache").rglob("*.nbi"))  # the second process did load cached kernels
-    assert set(runs[0]) == {"kinematic", "cpg_batch", "pymunk", "native"}
+    assert set(runs[0]) == {"kinematic", "cpg_batch", "pymunk", "native", "native64", "native1", "jacobian"}
     assert runs[0] == runs[1]
