@@ -39,6 +39,13 @@ def test_first_solve_on_an_empty_cache_does_not_wait_for_numba(tmp_path):
     assert err.count("compiling the native solver once for this machine") == 1
     out, err = probe(env)  # now cached: auto uses it
     assert out == ["True", "native"] and "compiling" not in err
+    # numba's codegen is fixed by the first decorated function; cpg then changes numba's config
+    # (CPU features): the cached kernel is still this codegen's, and found as such
+    late = "import numba; numba.njit(lambda v: v); import cpg._kernels; from graspopt.backends import native; "
+    r = subprocess.run(
+        [sys.executable, "-c", late + "print(native.kernel_ready(1))"], capture_output=True, text=True, env=env
+    )
+    assert r.stdout.split() == ["True"], r.stderr
 
 
 def test_auto_routing_rules(monkeypatch):
