@@ -77,7 +77,7 @@ def solve_batch(tag, st, batch, settings, out):
     # ---- work arrays (dim, L), allocated once
     Kx = np.zeros((Ki.size, L))
     Lx = np.zeros((max(Li.size, 1), L))  # Li.size = Lp[nk] (unsigned: no mixing with 1)
-    D = np.zeros((nk, L))
+    Di = np.zeros((nk, L))  # inverse pivots of the LDL'
     Y = np.zeros((nk, L))
     dwork = np.zeros(L)
     yi = np.zeros(L)
@@ -146,7 +146,7 @@ def solve_batch(tag, st, batch, settings, out):
     normq = 0.0
     for j in range(n):
         normq = max(normq, abs(q[j]))
-    patf = (nk, Lp, Li, Lx, D, perm)
+    patf = (nk, Lp, Li, Lx, Di, perm)
     kkt = (n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta)
     tmp = np.zeros((4, L))
     work = (wv, res, corr, kv, nres, prev, tolv, tmp)
@@ -193,8 +193,8 @@ def solve_batch(tag, st, batch, settings, out):
             for lane in range(L):
                 wv[k, lane] = rhs[pk, lane]
                 corr[k, lane] = rhs2[pk, lane]
-        ldl_factor(tag, sym, Kx, (Lx, D), (Y, dwork, yi), (deps, ddelta), dyn, (wv, corr), True)
-        ldl_back2(tag, nk, Lp, Li, Lx, D, perm, wv, sol1, corr, sol2)
+        ldl_factor(tag, sym, Kx, (Lx, Di), (Y, dwork, yi), (deps, ddelta), dyn, (wv, corr), True)
+        ldl_back2(tag, nk, Lp, Li, Lx, Di, perm, wv, sol1, corr, sol2)
         anyneed = False
         for lane in range(L):
             need[lane] = ir_mode == 1 or (ir_mode == 2 and dyn[lane])

@@ -73,8 +73,8 @@ def kkt_mul(tag, v, out, kkt, tmp):
 @_jit
 def refined_solve(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
     """Solve the factorised KKT system, then :func:`refine` the lanes with ``need``."""
-    nk, Lp, Li, Lx, D, perm = pat
-    ldl_solve(tag, nk, Lp, Li, Lx, D, perm, rhs, out, work[0])
+    nk, Lp, Li, Lx, Di, perm = pat
+    ldl_solve(tag, nk, Lp, Li, Lx, Di, perm, rhs, out, work[0])
     refine(tag, pat, kkt, rhs, out, work, ir, need)
 
 
@@ -86,7 +86,7 @@ def refine(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
     pivots, far below what the iteration notices, so refinement is kept for lanes whose
     factorisation needed dynamic regularisation, or all lanes on request.
     """
-    nk, Lp, Li, Lx, D, perm = pat
+    nk, Lp, Li, Lx, Di, perm = pat
     wv, res, corr, kv, nres, prev, tol, tmp = work
     ir_rel, ir_abs, ir_max = ir
     L = len(tag)
@@ -120,7 +120,7 @@ def refine(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
                 more = True
         if not more:
             return
-        ldl_solve(tag, nk, Lp, Li, Lx, D, perm, res, corr, wv)
+        ldl_solve(tag, nk, Lp, Li, Lx, Di, perm, res, corr, wv)
         for k in range(nk):
             for lane in range(L):
                 if prev[lane] >= 0.0:

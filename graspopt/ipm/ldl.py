@@ -1,5 +1,10 @@
 """Sparse LDL' with a pattern fixed per structure (up-looking, row patterns precomputed), lane-wise.
 
+The lane-wise functions keep the pivots as their inverses (``Di = 1 / D``: they multiply, one
+division per pivot instead of one per entry of L, about 9 % of the 64-lane kernel); the one-lane
+branches keep ``D`` itself in the same array and divide (no faster with inverses there, and the
+one-lane kernel's answers stay as they were).
+
 Part of the compiled kernel (see :mod:`.kernel` for the lane layout).
 """
 
@@ -18,7 +23,10 @@ _jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
 
 @_jit
 def ldl_factor(tag, sym, Kx, fac, work, reg, dyn, rhs, fwd):
-    """LDL' of every lane's Kx into ``fac = (Lx, D)``; dyn[lane] = a pivot needed dynamic regularisation.
+    """LDL' of every lane's Kx into ``fac = (Lx, Di)``; dyn[lane] = a pivot needed dynamic regularisation.
+
+    ``Di`` holds the inverse pivots ``1 / D`` (lanes) or the pivots ``D`` (one lane): see the
+    module docstring.
 
     ``sym = (nk, Kp, Ki, Lp, Li, rp_ptr, rp_i, rp_pos, sign)`` is the fixed pattern, ``work =
     (Y, d, yi)`` scratch, ``reg = (eps, delta)`` the dynamic regularisation. With ``fwd``, the
@@ -26,7 +34,7 @@ def ldl_factor(tag, sym, Kx, fac, work, reg, dyn, rhs, fwd):
     order) is done on the fly, while each row of L is at hand.
     """
     nk, Kp, Ki, Lp, Li, rp_ptr, rp_i, rp_pos, sign = sym
-    Lx, D = fac
+    Lx, Di = fac
     Y, d, yi = work
     eps, delta = reg
     w1, w2 = rhs
@@ -56,36 +64,36 @@ def ldl_factor(tag, sym, Kx, fac, work, reg, dyn, rhs, fwd):
                     Y[r, lane] -= Lx[p, lane] * yi[lane]
             if fwd:
                 for lane in range(L):
-                    lki = yi[lane] / D[i, lane]
+                    lki = yi[lane] * Di[i, lane]
                     d[lane] -= lki * yi[lane]
                     Lx[pend, lane] = lki
                     w1[k, lane] -= lki * w1[i, lane]
                     w2[k, lane] -= lki * w2[i, lane]
             else:
                 for lane in range(L):
-                    lki = yi[lane] / D[i, lane]
+                    lki = yi[lane] * Di[i, lane]
                     d[lane] -= lki * yi[lane]
                     Lx[pend, lane] = lki
         sg = sign[k]
         for lane in range(L):
             dk = d[lane]
             if sg * dk <= eps:  # wrong sign or too small: dynamic regularisation
-                D[k, lane] = sg * delta
+                Di[k, lane] = 1.0 / (sg * delta)
                 dyn[lane] = True
             else:
-                D[k, lane] = dk
+                Di[k, lane] = 1.0 / dk
 
 
 @_jit
 def _factor_one(sym, Kx, fac, Y, reg, dyn, rhs, fwd):
-    """:func:`ldl_factor` of one lane: the same operations in the same order (the same bits).
+    """:func:`ldl_factor` of one lane, with ``Di`` holding the pivots themselves (see the module docstring).
 
     With one lane the running pivot, the right-hand sides' row and the row entry ``y`` live in
     registers (in the lane-wise loops they are arrays, which the compiler must reload after
     every store that might alias them: a chain through memory on every row entry).
     """
     nk, Kp, Ki, Lp, Li, rp_ptr, rp_i, rp_pos, sign = sym
-    Lx, D = fac
+    Lx, Di = fac
     eps, delta = reg
     w1, w2 = rhs
     dyn[0] = False
@@ -103,7 +111,7 @@ def _factor_one(sym, Kx, fac, Y, reg, dyn, rhs, fwd):
             Y[i, 0] = 0.0
             for p in range(Lp[i], pend):
                 Y[Li[p], 0] -= Lx[p, 0] * y
-            lki = y / D[i, 0]
+            lki = y / Di[i, 0]
             dk -= lki * y
             Lx[pend, 0] = lki
             if fwd:
@@ -114,20 +122,20 @@ def _factor_one(sym, Kx, fac, Y, reg, dyn, rhs, fwd):
             w2[k, 0] = a2
         sg = sign[k]
         if sg * dk <= eps:  # wrong sign or too small: dynamic regularisation
-            D[k, 0] = sg * delta
+            Di[k, 0] = sg * delta
             dyn[0] = True
         else:
-            D[k, 0] = dk
+            Di[k, 0] = dk
 
 
 @_jit
-def ldl_back2(tag, nk, Lp, Li, Lx, D, perm, w, out, w2, out2):  # noqa: D103
+def ldl_back2(tag, nk, Lp, Li, Lx, Di, perm, w, out, w2, out2):  # noqa: D103
     """Finish two solves whose forward substitution was done by ``ldl_factor(fwd=True)``."""
     L = len(tag)
     if L == 1:  # one lane: accumulate each row in registers (the same order: the same bits)
         for j in range(nk):
-            w[j, 0] /= D[j, 0]
-            w2[j, 0] /= D[j, 0]
+            w[j, 0] /= Di[j, 0]
+            w2[j, 0] /= Di[j, 0]
         for j in range(nk - 1, -1, -1):
             a1 = w[j, 0]
             a2 = w2[j, 0]
@@ -144,8 +152,8 @@ def ldl_back2(tag, nk, Lp, Li, Lx, D, perm, w, out, w2, out2):  # noqa: D103
         return
     for j in range(nk):
         for lane in range(L):
-            w[j, lane] /= D[j, lane]
-            w2[j, lane] /= D[j, lane]
+            w[j, lane] *= Di[j, lane]
+            w2[j, lane] *= Di[j, lane]
     for j in range(nk - 1, -1, -1):
         for p in range(Lp[j], Lp[j + 1]):
             r = Li[p]
@@ -161,7 +169,7 @@ def ldl_back2(tag, nk, Lp, Li, Lx, D, perm, w, out, w2, out2):  # noqa: D103
 
 
 @_jit
-def ldl_solve(tag, nk, Lp, Li, Lx, D, perm, rhs, out, w):  # noqa: D103
+def ldl_solve(tag, nk, Lp, Li, Lx, Di, perm, rhs, out, w):  # noqa: D103
     L = len(tag)
     if L == 1:  # one lane: each row's entry and sum in registers (the same order: the same bits)
         for k in range(nk):
@@ -171,7 +179,7 @@ def ldl_solve(tag, nk, Lp, Li, Lx, D, perm, rhs, out, w):  # noqa: D103
             for p in range(Lp[j], Lp[j + 1]):
                 w[Li[p], 0] -= Lx[p, 0] * y
         for j in range(nk):
-            w[j, 0] /= D[j, 0]
+            w[j, 0] /= Di[j, 0]
         for j in range(nk - 1, -1, -1):
             a = w[j, 0]
             for p in range(Lp[j], Lp[j + 1]):
@@ -190,7 +198,7 @@ def ldl_solve(tag, nk, Lp, Li, Lx, D, perm, rhs, out, w):  # noqa: D103
                 w[r, lane] -= Lx[p, lane] * w[j, lane]
     for j in range(nk):
         for lane in range(L):
-            w[j, lane] /= D[j, lane]
+            w[j, lane] *= Di[j, lane]
     for j in range(nk - 1, -1, -1):
         for p in range(Lp[j], Lp[j + 1]):
             r = Li[p]
