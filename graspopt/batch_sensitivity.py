@@ -135,6 +135,32 @@ def frame_gradient(n: F, u: F, xc: F) -> F:
     return x0 * u + x2 * _cross(t1, u) + _cross(a, p)
 
 
+def _strict(cones: list[tuple[str, int]], s: F, z: F) -> NDArray[np.bool_]:
+    """Strict complementarity of each row: ``s + z > 0`` on non-negative rows, ``|s| + |z| > 0`` on each cone.
+
+    Runs of cones of one kind and dimension are checked together (a (B, cones, dim) view).
+    """
+    B = s.shape[0]
+    strict = np.ones(B, bool)
+    r, k = 0, 0
+    while k < len(cones):
+        kind, dim = cones[k]
+        run = 1
+        while k + run < len(cones) and cones[k + run] == (kind, dim):
+            run += 1
+        ss, zz = s[:, r : r + run * dim], z[:, r : r + run * dim]
+        if kind == "nonneg":
+            strict &= (ss + zz > 1e-7).all(axis=1)
+        elif kind == "soc":
+            s3, z3 = ss.reshape(B, run, dim), zz.reshape(B, run, dim)
+            ns = np.sqrt(np.einsum("bkd,bkd->bk", s3, s3))
+            nz = np.sqrt(np.einsum("bkd,bkd->bk", z3, z3))
+            strict &= (ns + nz > 1e-7).all(axis=1)
+        r += run * dim
+        k += run
+    return strict
+
+
 def batch_sensitivities(result: BatchResult) -> BatchSensitivities:
     """Return the gradients of every row's optimal value (see :class:`BatchSensitivities`)."""
     from .backends._conic import program
@@ -168,7 +194,7 @@ def batch_sensitivities(result: BatchResult) -> BatchSensitivities:
     cols = off[:, None] + np.arange(3)[None, :]  # (N, 3) columns of each contact's force
     xl = np.take(x, cols.ravel(), axis=1).reshape(B, N, 3)
     lf, lm = sign * z[:, None, :3], sign * z[:, None, 3:6]  # (B, 1, 3)
-    f_w = np.einsum("bnac,bnc->bna", R, xl)
+    f_w = R[..., 0] * xl[:, :, None, 0] + R[..., 1] * xl[:, :, None, 1] + R[..., 2] * xl[:, :, None, 2]
     pos = _cross(f_w, lm)
     u = lf + _cross(lm, pos_in)  # (B, N, 3)
     nrm = frame_gradient(nrm_in.reshape(B * N, 3), u.reshape(B * N, 3), xl.reshape(B * N, 3)).reshape(B, N, 3)
@@ -193,20 +219,17 @@ def batch_sensitivities(result: BatchResult) -> BatchSensitivities:
     rstarts = np.flatnonzero(np.r_[True, rr[1:] != rr[:-1]])
     ax = np.take(A_vals, cone, axis=1) * np.take(x, prog.cols[cone], axis=1)
     s[:, rr[rstarts]] -= np.add.reduceat(ax, rstarts, axis=1)
-    strict = np.ones(B, bool)
-    r = 0
-    for kind, dim in prog.cones:
-        if kind == "nonneg":
-            strict &= np.all(s[:, r : r + dim] + z[:, r : r + dim] > 1e-7, axis=1)
-        elif kind == "soc":
-            strict &= np.linalg.norm(s[:, r : r + dim], axis=1) + np.linalg.norm(z[:, r : r + dim], axis=1) > 1e-7
-        r += dim
+    strict = _strict(prog.cones, s, z)
+    bad = ~ok
+    any_bad = bool(bad.any())
 
-    def rows(a: F) -> F:
-        return np.where(ok.reshape((B,) + (1,) * (a.ndim - 1)), a, np.nan)
+    def rows(a: F) -> F:  # (arrays made here: NaN written in place, where a row is not optimal)
+        if any_bad:
+            a[bad] = np.nan
+        return a
 
     return BatchSensitivities(
-        rows(result.objective),
+        rows(np.array(result.objective, dtype=float)),  # (a copy: the result's own array stays)
         rows(pos),
         rows(nrm),
         rows(dmu),

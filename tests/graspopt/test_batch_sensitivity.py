@@ -28,7 +28,9 @@ def _batch(model, objective, B=12, seed=0, f_max=np.inf):
 def test_batched_gradients_equal_single(model, objective):
     gb = _batch(model, objective)
     res = gb.solve()
+    before = res.objective.copy()
     bs = res.sensitivities()
+    np.testing.assert_array_equal(res.objective, before)  # the result's own arrays are left alone
     assert res.ok.sum() >= 8
     for b in range(len(gb)):
         if not res.ok[b]:
