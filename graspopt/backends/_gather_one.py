@@ -69,14 +69,13 @@ class OneGather:
         ng, w0, inv, one = self._cut
         src = self._src
         packed = problem._packed
-        src[:ng] = problem.grasp_matrix().ravel()
-        src[ng:w0] = packed
-        src[w0:inv] = problem.required_wrench()
+        np.concatenate((problem.grasp_matrix().ravel(), packed, problem.required_wrench()), out=src[:inv])
         mus = packed.take(self._mu)
-        pos = mus > 0.0
-        # 1/mu, 1/mu_t (0 where the coefficient is 0, as in a_source: never gathered then)
-        np.divide(1.0, mus, out=src[inv:one], where=pos)
-        if not pos.all():
+        if mus.min() > 0.0:
+            np.reciprocal(mus, out=src[inv:one])
+        else:  # 1/mu, 1/mu_t are 0 where the coefficient is 0, as in a_source (never gathered then)
+            pos = mus > 0.0
+            np.divide(1.0, mus, out=src[inv:one], where=pos)
             src[inv:one][~pos] = 0.0
         np.take(src, self._idx, out=out)
         out *= self._coef
