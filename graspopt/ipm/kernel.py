@@ -169,11 +169,9 @@ def solve_batch(tag, st, batch, settings, out):
     while True:
         residuals(tag, st, it, dat, resid, nrm)
         finish(tag, st, settings, it, dat, resid, nrm, ctl, out, normq)
-        nxt, n_run, loaded = refill(tag, st, batch, settings, it, dat, ctl, Kx, nxt)
+        nxt, n_run = refill(tag, st, batch, settings, it, dat, ctl, Kx, nxt, resid)  # (with their residuals)
         if n_run == 0:
             break
-        if loaded:
-            residuals(tag, st, it, dat, resid, nrm)
 
         # ---------------- factorise and solve [P, A'; A, -H] v = [-q; b] and the affine system
         nt_scaling(tag, s, z, nz, nn, soc_start, soc_dim, w, eta, lam, ok, tmp)

@@ -4,7 +4,7 @@ Each function works on all ``L = len(tag)`` lanes of :func:`graspopt.ipm.kernel.
 (see there for the tuples ``it``, ``dat``, ``res``, ``nrm``, ``ctl``): :func:`residuals` at the
 current iterates, :func:`finish` (Clarabel's termination tests, full and reduced accuracy; a
 finished lane writes its answer and is freed), :func:`refill` (a free lane takes the next
-problem, cold or warm started).
+problem, cold or warm started, and computes its residuals as it loads it).
 """
 
 from __future__ import annotations
@@ -48,23 +48,56 @@ _jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
 
 
 @_jit
-def _load(lane, bi, batch, dat, Kx, st, reg):
-    """Put problem ``bi`` into ``lane`` (data and the constant part of its KKT values)."""
+def _load(lane, bi, batch, dat, Kx, st, reg, it, res):
+    """Put problem ``bi`` into ``lane`` (its data, the constant part of its KKT values) and its residuals.
+
+    The lane's iterate ``it`` must be set. Its residuals (``res``: r_x, r_z, P x, x' P x, q' x,
+    b' z, r_tau; not the norms, which only the termination test reads, after the next step) are
+    computed here with the same operations in the same order as :func:`residuals` (the same
+    bits), while the lane's numbers are copied in: the kernel no longer recomputes every lane's
+    residuals after a refill (nearly every iteration with 64 lanes, about 8 % of the kernel).
+    """
     A_vals, B_vals, P_vals = batch.A_vals, batch.B_vals, batch.P_vals
     av, bv, pv, normb = dat
-    pos_a, pos_diag = st.pos_a, st.pos_diag
+    x, s, z, tau, kappa = it
+    rx, rz, px, aty, rtau, xpx, qxv, bzv = res
+    pos_a, pos_diag, a_rows, a_cols, q = st.pos_a, st.pos_diag, st.a_rows, st.a_cols, st.q
     n, m, nnza = pv.shape[0], bv.shape[0], av.shape[0]
-    for k in range(nnza):
-        av[k, lane] = A_vals[bi, k]
-        Kx[pos_a[k], lane] = A_vals[bi, k]
+    tl = tau[lane]
+    xp = 0.0
+    for j in range(n):
+        pj = P_vals[bi, j]
+        pv[j, lane] = pj
+        Kx[pos_diag[j], lane] = pj + reg
+        pxj = pj * x[j, lane]
+        px[j, lane] = pxj
+        xp += x[j, lane] * pxj
+        aty[j, lane] = 0.0
+    xpx[lane] = xp
     nb = 0.0
     for r in range(m):
-        bv[r, lane] = B_vals[bi, r]
-        nb = max(nb, abs(B_vals[bi, r]))
+        br = B_vals[bi, r]
+        bv[r, lane] = br
+        nb = max(nb, abs(br))
+        rz[r, lane] = s[r, lane] - br * tl
     normb[lane] = nb
+    for k in range(nnza):
+        a = A_vals[bi, k]
+        av[k, lane] = a
+        Kx[pos_a[k], lane] = a
+        r, c = a_rows[k], a_cols[k]
+        rz[r, lane] += a * x[c, lane]
+        aty[c, lane] += a * z[r, lane]
+    qx = 0.0
     for j in range(n):
-        pv[j, lane] = P_vals[bi, j]
-        Kx[pos_diag[j], lane] = P_vals[bi, j] + reg
+        rx[j, lane] = px[j, lane] + aty[j, lane] + q[j] * tl
+        qx += q[j] * x[j, lane]
+    bz = 0.0
+    for r in range(m):
+        bz += bv[r, lane] * z[r, lane]
+    qxv[lane] = qx
+    bzv[lane] = bz
+    rtau[lane] = qx + bz + kappa[lane] + xp / tl
 
 
 @_jit
@@ -190,8 +223,8 @@ def finish(tag, st, settings, it, dat, res, nrm, ctl, out, normq):
 
 
 @_jit
-def refill(tag, st, batch, settings, it, dat, ctl, Kx, nxt):
-    """Load new problems (or warm starts) into free lanes; returns (next problem, running lanes, loaded)."""
+def refill(tag, st, batch, settings, it, dat, ctl, Kx, nxt, res):
+    """Load new problems (or warm starts) into free lanes with their residuals; return (next problem, lanes running)."""
     n, m, nz, nn = st.dims[0], st.dims[1], st.dims[2], st.dims[3]
     soc_start, soc_dim = st.soc_start, st.soc_dim
     nsoc = soc_start.size
@@ -203,12 +236,10 @@ def refill(tag, st, batch, settings, it, dat, ctl, Kx, nxt):
     reg = settings[S_STATIC_REG]
     shift = settings[S_WARM_SHIFT]
     n_run = 0
-    loaded = False
     for lane in range(L):
         if owner[lane] < 0 and nxt < B:
             bi = nxt
             owner[lane] = bi
-            _load(lane, bi, batch, dat, Kx, st, reg)
             pending[lane] = -1
             iters[lane] = 0
             tau[lane] = 1.0
@@ -241,9 +272,9 @@ def refill(tag, st, batch, settings, it, dat, ctl, Kx, nxt):
                     v[soc_start[c], lane] += lift
             if warm[bi]:
                 kappa[lane] = shift
+            _load(lane, bi, batch, dat, Kx, st, reg, it, res)
             nxt += 1
-            loaded = True
         if owner[lane] >= 0:
             n_run += 1
 
-    return nxt, n_run, loaded
+    return nxt, n_run
