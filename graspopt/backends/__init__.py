@@ -63,8 +63,23 @@ BACKENDS: tuple[BackendInfo, ...] = (
 _BY_NAME = {b.name: b for b in BACKENDS}
 
 
+_FOUND: dict[str, bool] = {}  # module name -> installed (asked once per process)
+
+
+def _found(module: str) -> bool:
+    """Whether ``module`` can be imported, without importing it (one search of sys.path per process).
+
+    ``backend="auto"`` asks on every solve; a ``find_spec`` of a module not imported yet (cvxpy,
+    casadi) searches ``sys.path`` each time: about 0.3 ms per solve, more than the solve.
+    """
+    got = _FOUND.get(module)
+    if got is None:
+        got = _FOUND[module] = importlib.util.find_spec(module) is not None
+    return got
+
+
 def _installed(info: BackendInfo) -> bool:
-    return all(importlib.util.find_spec(m) is not None for m in info.requires)
+    return all(_found(m) for m in info.requires)
 
 
 def available_backends() -> list[str]:
@@ -104,7 +119,7 @@ def _resolve(backend: str, batch: int = 1, options: dict[str, Any] | None = None
     if info is None:
         raise BackendNotAvailableError(backend, available_backends(), list(_BY_NAME))
     if not _installed(info):
-        missing = next(m for m in info.requires if importlib.util.find_spec(m) is None)
+        missing = next(m for m in info.requires if not _found(m))
         raise MissingExtraError(missing, info.extra, f"backend {backend!r}")
     return info
 

@@ -12,13 +12,47 @@ numbers as :func:`~graspopt.backends._conic.assemble`, so the same bits (tested)
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import NDArray
 
 from ..problem import GraspProblem, Structure
-from ._conic import ConicProgram
+from ._conic import program
 
 __all__ = ["OneGather"]
+
+
+@lru_cache(maxsize=256)
+def _plan(st: Structure) -> tuple[tuple[int, int, int, int], NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """Return the gather of a structure: ``(cut, mu positions, indices, coefficients)`` (computed once)."""
+    prog = program(st)
+    N, nx = st.n_contacts, st.n_vars
+    ng, npk = 6 * nx, 16 * N + 11  # grasp matrix, packed row (see GraspProblem._packed)
+    pk, w0 = ng, ng + npk  # where the packed row and the wrench start
+    inv, one = w0 + 6, w0 + 6 + 2 * N
+    mu = np.array([16 * i + 12 for i in range(N)] + [16 * i + 13 for i in range(N)], np.int64)
+    # a_source's layout (_conic.program): G, mu, mu_t, 1/mu, 1/mu_t, 1 -> this buffer's
+    mu_pos = [pk + 16 * i + 12 for i in range(N)]
+    mut_pos = [pk + 16 * i + 13 for i in range(N)]
+    a_map = np.array(list(range(ng)) + mu_pos + mut_pos + list(range(inv, inv + 2 * N)) + [one], np.int64)
+    # b_source's layout: w, f_min, f_max, budget, 0 -> this buffer's
+    b_map = np.array(
+        list(range(w0, w0 + 6))
+        + [pk + 16 * i + 14 for i in range(N)]
+        + [pk + 16 * i + 15 for i in range(N)]
+        + [pk + 16 * N + 9, one + 1],
+        np.int64,
+    )
+    p_src = np.full(prog.n, one + 1, np.int64)
+    p_coef = np.ones(prog.n)
+    p_src[prog.p_idx] = np.where(prog.p_torsion, pk + 16 * N + 10, one)  # 2 tw or 2
+    p_coef[prog.p_idx] = 2.0
+    idx = np.concatenate([a_map[prog.a_src], b_map[prog.b_src], p_src])
+    coef = np.concatenate([prog.a_coef, prog.b_coef, p_coef])
+    for a in (mu, idx, coef):
+        a.setflags(write=False)
+    return (ng, w0, inv, one), mu, idx, coef
 
 
 class OneGather:
@@ -26,39 +60,16 @@ class OneGather:
 
     Parameters
     ----------
-    prog : ConicProgram
-        The structure's symbolic programme.
     st : Structure
-        The structure (every problem given to :meth:`fill` must have it).
+        The structure (every problem given to :meth:`fill` must have it). Its gather is
+        computed once per structure and shared; the source buffer is this object's own.
     """
 
-    def __init__(self, prog: ConicProgram, st: Structure) -> None:
-        N, nx = st.n_contacts, st.n_vars
-        ng, npk = 6 * nx, 16 * N + 11  # grasp matrix, packed row (see GraspProblem._packed)
-        pk, w0 = ng, ng + npk  # where the packed row and the wrench start
-        inv, one = w0 + 6, w0 + 6 + 2 * N
-        self._cut = (ng, w0, inv, one)
-        self._mu = np.array([16 * i + 12 for i in range(N)] + [16 * i + 13 for i in range(N)], np.int64)
+    def __init__(self, st: Structure) -> None:
+        self._cut, self._mu, self._idx, self._coef = _plan(st)
+        one = self._cut[3]
         src = self._src = np.zeros(one + 2)
         src[one] = 1.0  # src[one + 1] = 0: an absent quadratic cost
-        # a_source's layout (_conic.program): G, mu, mu_t, 1/mu, 1/mu_t, 1 -> this buffer's
-        mu_pos = [pk + 16 * i + 12 for i in range(N)]
-        mut_pos = [pk + 16 * i + 13 for i in range(N)]
-        a_map = np.array(list(range(ng)) + mu_pos + mut_pos + list(range(inv, inv + 2 * N)) + [one], np.int64)
-        # b_source's layout: w, f_min, f_max, budget, 0 -> this buffer's
-        b_map = np.array(
-            list(range(w0, w0 + 6))
-            + [pk + 16 * i + 14 for i in range(N)]
-            + [pk + 16 * i + 15 for i in range(N)]
-            + [pk + 16 * N + 9, one + 1],
-            np.int64,
-        )
-        p_src = np.full(prog.n, one + 1, np.int64)
-        p_coef = np.ones(prog.n)
-        p_src[prog.p_idx] = np.where(prog.p_torsion, pk + 16 * N + 10, one)  # 2 tw or 2
-        p_coef[prog.p_idx] = 2.0
-        self._idx = np.concatenate([a_map[prog.a_src], b_map[prog.b_src], p_src])
-        self._coef = np.concatenate([prog.a_coef, prog.b_coef, p_coef])
 
     def fill(self, problem: GraspProblem, out: NDArray[np.float64]) -> NDArray[np.float64]:
         """Write the problem's ``[A values | b | P diagonal]`` into ``out`` and return it.

@@ -46,16 +46,18 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MissingExtraError, ParameterError
-from ..ipm.layout import Batch, Output, new_output, structure_of
+from ..ipm.layout import Batch, Output, Structure, new_output, structure_of
 from ..ipm.settings import DEFAULTS, INVALID_DATA, SETTING_KEYS, STATUS_NAMES
 from ..ipm.symbolic import KKTPattern, kkt_pattern
 from ..problem import GraspProblem, ObjectiveKind
+from ..problem import Structure as ProblemStructure
 from ..solution import Solution
 from ._base import ReusableSolver, check_options
 from ._conic import assemble, batch_values
@@ -85,9 +87,19 @@ _RANGES: dict[str, tuple[float, float]] = {
 }
 
 
+@lru_cache(maxsize=1)
 def numba_available() -> bool:
-    """Whether the compiled engine can be used (numba installed), checked without importing it."""
+    """Whether the compiled engine can be used (numba installed), checked without importing it.
+
+    Asked once per process (a search of ``sys.path`` each time cost more than a solve).
+    """
     return importlib.util.find_spec("numba") is not None
+
+
+@lru_cache(maxsize=256)
+def _kernel_structure(st: ProblemStructure) -> Structure:
+    """Return the kernel's arrays of a problem structure (shared by its solvers; the kernel only reads them)."""
+    return structure_of(kkt_pattern(st))
 
 
 _READY: set[int] = set()  # lane counts whose kernel this process has loaded or compiled
@@ -253,7 +265,7 @@ class NativeSolver(ReusableSolver):
         self.engine: str = engine
         self.options = opts
         self.pattern: KKTPattern = kkt_pattern(self.structure)
-        self._structure = structure_of(self.pattern)
+        self._structure = _kernel_structure(self.structure)
         self._nx = self.structure.n_vars
         self._settings = np.array(
             [_IR_CODE[opts[k]] if k == "iterative_refinement" else float(opts[k]) for k in SETTING_KEYS]
@@ -436,7 +448,7 @@ class NativeSolver(ReusableSolver):
             one = self._one = (
                 buf,
                 Batch(*views, np.zeros(1, np.bool_), np.zeros((1, n)), np.zeros((1, m)), np.zeros((1, m))),
-                OneGather(self.pattern.prog, self.structure),
+                OneGather(self.structure),
             )
         buf, batch, gather = one
         gather.fill(problem, buf)

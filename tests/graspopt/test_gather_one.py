@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import graspopt as go
-from graspopt.backends._conic import assemble, program
+from graspopt.backends._conic import assemble
 from graspopt.backends._gather_one import OneGather
 
 from .helpers import MODELS, random_feasible
@@ -36,7 +36,7 @@ def test_fill_equals_assemble_bitwise(model, n):
             q = p.with_objective(obj)
             d = assemble(q)
             ref = np.concatenate([d.vals, d.b, d.p_diag])
-            g = OneGather(program(q.structure), q.structure)
+            g = OneGather(q.structure)
             out = np.full(ref.size, np.nan)
             for _ in range(2):  # the kept source buffer carries nothing over
                 got = g.fill(q, out)
@@ -51,6 +51,6 @@ def test_frictionless_point_contact():
     cs = (dataclasses.replace(p.contacts[0], mu=0.0),) + p.contacts[1:]
     q = dataclasses.replace(p, contacts=cs)
     d = assemble(q)
-    g = OneGather(program(q.structure), q.structure)
+    g = OneGather(q.structure)
     out = g.fill(q, np.empty(d.vals.size + d.b.size + d.p_diag.size))
     np.testing.assert_array_equal(out, np.concatenate([d.vals, d.b, d.p_diag]))
