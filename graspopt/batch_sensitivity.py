@@ -123,16 +123,28 @@ def frame_gradient(n: F, u: F, xc: F) -> F:
     ``xc_0 u + xc_2 t1 x u + a x P (xc_1 u + xc_2 u x n) / |n x a|`` with ``P = I - t1 t1'``
     and ``a`` the axis :func:`graspopt.tangent_basis` crosses ``n`` with.
     """
-    M = n.shape[0]
-    a = np.zeros((M, 3))
-    a[np.arange(M), np.argmin(np.abs(n), axis=1)] = 1.0
-    c = _cross(n, a)
-    cn = np.sqrt(np.einsum("mi,mi->m", c, c))[:, None]
-    t1 = c / cn
-    x0, x1, x2 = xc[:, 0, None], xc[:, 1, None], xc[:, 2, None]
-    v = x1 * u + x2 * _cross(u, n)
-    p = (v - t1 * np.einsum("mi,mi->m", t1, v)[:, None]) / cn
-    return x0 * u + x2 * _cross(t1, u) + _cross(a, p)
+    # on contiguous component arrays (M,): numpy on (M, 3) stacks works on strided columns and
+    # copies every cross product into a new stack (about 2x slower)
+    n0, n1, n2 = (np.ascontiguousarray(n[:, i]) for i in range(3))
+    u0, u1, u2 = (np.ascontiguousarray(u[:, i]) for i in range(3))
+    x0, x1, x2 = (np.ascontiguousarray(xc[:, i]) for i in range(3))
+    q = np.argmin(np.abs(n), axis=1)
+    a0, a1, a2 = ((q == i).astype(float) for i in range(3))
+    c0, c1, c2 = n1 * a2 - n2 * a1, n2 * a0 - n0 * a2, n0 * a1 - n1 * a0  # c = n x a
+    cn = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    t0, t1, t2 = c0 / cn, c1 / cn, c2 / cn
+    # v = x1 u + x2 (u x n)
+    v0 = x1 * u0 + x2 * (u1 * n2 - u2 * n1)
+    v1 = x1 * u1 + x2 * (u2 * n0 - u0 * n2)
+    v2 = x1 * u2 + x2 * (u0 * n1 - u1 * n0)
+    tv = t0 * v0 + t1 * v1 + t2 * v2
+    p0, p1, p2 = (v0 - t0 * tv) / cn, (v1 - t1 * tv) / cn, (v2 - t2 * tv) / cn
+    # x0 u + x2 (t1 x u) + a x p
+    out = np.empty((n.shape[0], 3))
+    out[:, 0] = x0 * u0 + x2 * (t1 * u2 - t2 * u1) + (a1 * p2 - a2 * p1)
+    out[:, 1] = x0 * u1 + x2 * (t2 * u0 - t0 * u2) + (a2 * p0 - a0 * p2)
+    out[:, 2] = x0 * u2 + x2 * (t0 * u1 - t1 * u0) + (a0 * p1 - a1 * p0)
+    return out
 
 
 def _strict(cones: list[tuple[str, int]], s: F, z: F) -> NDArray[np.bool_]:

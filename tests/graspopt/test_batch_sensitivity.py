@@ -43,3 +43,24 @@ def test_batched_gradients_equal_single(model, objective):
             np.testing.assert_allclose(getattr(bs, f)[b], getattr(one, f), atol=1e-6 * scale, err_msg=f)
         assert bs.objective[b] == pytest.approx(one.objective, rel=1e-7, abs=1e-9)
         assert bool(bs.strict[b]) == one.strict
+
+
+def test_frame_gradient_is_the_contraction_of_frame_derivatives():
+    from graspopt import tangent_basis
+    from graspopt.batch_sensitivity import frame_derivatives, frame_gradient
+
+    rng = np.random.default_rng(4)
+    n = rng.normal(size=(500, 3))
+    n[:50] = np.abs(n[:50]) * [1e-9, 1.0, 1.0]  # near the axis switch of tangent_basis
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    u, xc = rng.normal(size=(500, 3)), rng.normal(size=(500, 3))
+    dR = frame_derivatives(n)  # (M, j, 3, 3)
+    ref = np.einsum("mi,mjic,mc->mj", u, dR, xc)
+    np.testing.assert_allclose(frame_gradient(n, u, xc), ref, rtol=0, atol=1e-12 * (1 + np.abs(ref).max()))
+    # and frame_derivatives against central differences of tangent_basis (away from the switch)
+    h = 1e-6
+    for m in range(50, 60):
+        for j in range(3):
+            e = np.eye(3)[j] * h
+            fd = (tangent_basis(n[m] + e) - tangent_basis(n[m] - e)) / (2 * h)
+            np.testing.assert_allclose(dR[m, j], fd, atol=1e-7)
