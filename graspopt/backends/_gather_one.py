@@ -33,9 +33,7 @@ def _plan(st: Structure) -> tuple[tuple[int, int, int, int], NDArray[np.int64], 
     inv, one = w0 + 6, w0 + 6 + 2 * N
     mu = np.array([16 * i + 12 for i in range(N)] + [16 * i + 13 for i in range(N)], np.int64)
     # a_source's layout (_conic.program): G, mu, mu_t, 1/mu, 1/mu_t, 1 -> this buffer's
-    mu_pos = [pk + 16 * i + 12 for i in range(N)]
-    mut_pos = [pk + 16 * i + 13 for i in range(N)]
-    a_map = np.array(list(range(ng)) + mu_pos + mut_pos + list(range(inv, inv + 2 * N)) + [one], np.int64)
+    a_map = np.concatenate([np.arange(ng), pk + mu, np.arange(inv, one + 1)])
     # b_source's layout: w, f_min, f_max, budget, 0 -> this buffer's
     b_map = np.array(
         list(range(w0, w0 + 6))

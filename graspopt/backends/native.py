@@ -40,7 +40,6 @@ and refinement settings, ``warm_start_shift`` and ``engine`` (``"auto"``, ``"num
 
 from __future__ import annotations
 
-import importlib.util
 import logging
 import math
 import time
@@ -59,6 +58,7 @@ from ..ipm.symbolic import KKTPattern, kkt_pattern
 from ..problem import GraspProblem, ObjectiveKind
 from ..problem import Structure as ProblemStructure
 from ..solution import Solution
+from . import _found
 from ._base import ReusableSolver, check_options
 from ._conic import assemble, batch_values
 from ._gather_one import OneGather
@@ -87,13 +87,9 @@ _RANGES: dict[str, tuple[float, float]] = {
 }
 
 
-@lru_cache(maxsize=1)
 def numba_available() -> bool:
-    """Whether the compiled engine can be used (numba installed), checked without importing it.
-
-    Asked once per process (a search of ``sys.path`` each time cost more than a solve).
-    """
-    return importlib.util.find_spec("numba") is not None
+    """Whether the compiled engine can be used (numba installed), checked without importing it (once per process)."""
+    return _found("numba")
 
 
 @lru_cache(maxsize=256)
