@@ -7,12 +7,15 @@ per structure, ``[G (row-major) | the problem's packed row | w | 1/mu, 1/mu_t | 
 from what the problem has computed once (:meth:`~graspopt.GraspProblem.grasp_matrix`,
 ``_packed``, :meth:`~graspopt.GraspProblem.required_wrench`) and gathers ``[A values | b | P
 diagonal]`` in one ``np.take`` and one multiply: about 4 us, the same coefficients and source
-numbers as :func:`~graspopt.backends._conic.assemble`, so the same bits (tested).
+numbers as :func:`~graspopt.backends._conic.assemble`, so the same bits (tested). With numba
+the steps after the copy run as one compiled call (:func:`graspopt.ipm.gather.gather_one`,
+about 1 us; the same bits).
 """
 
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +24,10 @@ from ..problem import GraspProblem, Structure
 from ._conic import program
 
 __all__ = ["OneGather"]
+
+#: the compiled gather's entry point for the argument types of :meth:`OneGather.fill` (arrays this
+#: module builds itself: the same types for every structure), without numba's type dispatch
+_ENTRY: dict[str, Any] = {}
 
 
 @lru_cache(maxsize=256)
@@ -61,24 +68,42 @@ class OneGather:
     st : Structure
         The structure (every problem given to :meth:`fill` must have it). Its gather is
         computed once per structure and shared; the source buffer is this object's own.
+    compiled : bool
+        Finish the gather with the compiled :func:`graspopt.ipm.gather.gather_one` (needs
+        numba; it is compiled on first use and cached) instead of numpy calls.
     """
 
-    def __init__(self, st: Structure) -> None:
+    def __init__(self, st: Structure, compiled: bool = False) -> None:
         self._cut, self._mu, self._idx, self._coef = _plan(st)
+        self._cuts = np.array(self._cut, np.int64)
         one = self._cut[3]
         src = self._src = np.zeros(one + 2)
         src[one] = 1.0  # src[one + 1] = 0: an absent quadratic cost
+        self._compiled: Any = None
+        if compiled:
+            from ..ipm.gather import gather_one
 
-    def fill(self, problem: GraspProblem, out: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Write the problem's ``[A values | b | P diagonal]`` into ``out`` and return it.
+            self._compiled = gather_one
 
-        Entries are not checked here (the caller tests ``out`` for finiteness: an infinite
-        ``f_max`` or budget is gathered only when the structure has its row, i.e. never).
+    def fill(self, problem: GraspProblem, out: NDArray[np.float64]) -> bool:
+        """Write the problem's ``[A values | b | P diagonal]`` into ``out``; return whether all are finite.
+
+        An infinite ``f_max`` or budget is gathered only when the structure has its row, i.e.
+        never: a number that is not finite here is the problem's trouble (or an overflow).
         """
         ng, w0, inv, one = self._cut
         src = self._src
         packed = problem._packed
         np.concatenate((problem.grasp_matrix().ravel(), packed, problem.required_wrench()), out=src[:inv])
+        if self._compiled is not None:
+            args = (src, self._cuts, self._mu, self._idx, self._coef, out)
+            entry = _ENTRY.get("gather")
+            if entry is None:  # first call of the process: numba's dispatch (compiles or loads it)
+                ok = self._compiled(*args)
+                sig = tuple(self._compiled.typeof_pyval(a) for a in args)
+                _ENTRY["gather"] = self._compiled.overloads[sig].entry_point
+                return bool(ok)
+            return bool(entry(*args))
         mus = packed.take(self._mu)
         if mus.min() > 0.0:
             np.reciprocal(mus, out=src[inv:one])
@@ -88,4 +113,4 @@ class OneGather:
             src[inv:one][~pos] = 0.0
         np.take(src, self._idx, out=out)
         out *= self._coef
-        return out
+        return bool(np.isfinite(out).all())

@@ -207,6 +207,22 @@ class NativeResult:
         return (self.status == 0) | (self.status == 5)
 
 
+def _output_one(n: int, m: int) -> tuple[Output, NDArray[np.float64]]:
+    """:func:`~graspopt.ipm.layout.new_output` of one problem in two allocations (not eight).
+
+    Returns the outputs and the view of ``[x | s | z | tau]`` (adjacent in one buffer). Every
+    view is C-contiguous, so the kernel sees the types :func:`new_output` gives.
+    """
+    f = np.zeros(n + 2 * m + 7)
+    i = np.zeros(2, np.int64)
+    a, b, c = n + m, n + 2 * m, n + 2 * m + 1
+    out = Output(
+        f[:n].reshape(1, n), f[n:a].reshape(1, m), f[a:b].reshape(1, m), f[b:c], f[c : c + 1],
+        i[:1], i[1:], f[c + 1 :].reshape(1, 5),
+    )  # fmt: skip
+    return out, f[:c]
+
+
 def _invalid_rows(B: int, n: int, m: int) -> tuple[NDArray[Any], ...]:
     """Engine outputs for ``B`` rows that were not solved (NaN answers, status ``InvalidData``)."""
     nan = np.nan
@@ -444,14 +460,14 @@ class NativeSolver(ReusableSolver):
             one = self._one = (
                 buf,
                 Batch(*views, np.zeros(1, np.bool_), np.zeros((1, n)), np.zeros((1, m)), np.zeros((1, m))),
-                OneGather(self.structure),
+                OneGather(self.structure, compiled=True),
             )
         buf, batch, gather = one
-        gather.fill(problem, buf)
-        if not math.isfinite(buf.sum()):  # NaN / Inf (or an overflowing sum): the exact checks
+        if not gather.fill(problem, buf):  # NaN / Inf (or an overflow): the exact checks
             return self.solve_arrays(batch.A_vals.copy(), batch.B_vals.copy(), batch.P_vals.copy())
         t0 = time.perf_counter()
-        out = new_output(1, batch.P_vals.shape[1], batch.B_vals.shape[1])
+        n, m = batch.P_vals.shape[1], batch.B_vals.shape[1]
+        out, head = _output_one(n, m)
         entry = _ENTRY.get("one")
         if entry is not None:  # the compiled entry point: no type dispatch (all arrays are ours)
             entry((0,), self._structure, batch, self._settings, out)
@@ -462,9 +478,8 @@ class NativeSolver(ReusableSolver):
                 _ENTRY["one"] = found
         code = int(out.STATUS[0])
         tau = float(out.TAU[0])
-        if code > 2 or (
-            code in (0, 5) and not (tau > 0 and math.isfinite(out.X.sum() + out.S.sum() + out.Z.sum() + tau))
-        ):
+        # x, s, z and tau lie side by side in ``head``: one sum tests them all
+        if code > 2 or (code in (0, 5) and not (tau > 0 and math.isfinite(head.sum()))):
             return self.solve_arrays(batch.A_vals.copy(), batch.B_vals.copy(), batch.P_vals.copy())
         res = NativeResult(*out, seconds=time.perf_counter() - t0)
         self.last = res

@@ -11,6 +11,19 @@ from graspopt.backends._gather_one import OneGather
 
 from .helpers import MODELS, random_feasible
 
+try:
+    import numba  # noqa: F401
+
+    COMPILED = [False, True]
+except ImportError:  # pragma: no cover - the fast extra is part of the test set-up
+    COMPILED = [False]
+
+
+def gathers(q):
+    """The numpy gather and, with numba, the compiled one, of q's structure."""
+    return [OneGather(q.structure, compiled=c) for c in COMPILED]
+
+
 OBJECTIVES = [
     go.Objective.min_normal(),
     go.Objective.min_squared(torsion_weight=0.7),
@@ -36,12 +49,11 @@ def test_fill_equals_assemble_bitwise(model, n):
             q = p.with_objective(obj)
             d = assemble(q)
             ref = np.concatenate([d.vals, d.b, d.p_diag])
-            g = OneGather(q.structure)
-            out = np.full(ref.size, np.nan)
-            for _ in range(2):  # the kept source buffer carries nothing over
-                got = g.fill(q, out)
-                assert got is out
-                np.testing.assert_array_equal(out.view(np.int64), ref.view(np.int64))
+            for g in gathers(q):
+                out = np.full(ref.size, np.nan)
+                for _ in range(2):  # the kept source buffer carries nothing over
+                    assert g.fill(q, out) is True
+                    np.testing.assert_array_equal(out.view(np.int64), ref.view(np.int64))
 
 
 def test_frictionless_point_contact():
@@ -51,6 +63,20 @@ def test_frictionless_point_contact():
     cs = (dataclasses.replace(p.contacts[0], mu=0.0),) + p.contacts[1:]
     q = dataclasses.replace(p, contacts=cs)
     d = assemble(q)
-    g = OneGather(q.structure)
-    out = g.fill(q, np.empty(d.vals.size + d.b.size + d.p_diag.size))
-    np.testing.assert_array_equal(out, np.concatenate([d.vals, d.b, d.p_diag]))
+    for g in gathers(q):
+        out = np.empty(d.vals.size + d.b.size + d.p_diag.size)
+        assert g.fill(q, out) is True
+        np.testing.assert_array_equal(out, np.concatenate([d.vals, d.b, d.p_diag]))
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+def test_non_finite_numbers_are_reported():
+    # finite inputs whose moment r_ext x f_ext overflows: the wrench (gathered into b) is infinite
+    rng = np.random.default_rng(8)
+    p = random_feasible(rng, 3, "soft_elliptic")
+    q = dataclasses.replace(p, f_ext=np.array([1e300, 0.0, 0.0]), r_ext=np.array([0.0, 1e300, 0.0]))
+    assert not np.isfinite(q.required_wrench()).all()
+    d = assemble(p)
+    size = d.vals.size + d.b.size + d.p_diag.size
+    for g in gathers(q):
+        assert g.fill(q, np.zeros(size)) is False
