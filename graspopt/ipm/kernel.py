@@ -79,15 +79,10 @@ def solve_batch(tag, st, batch, settings, out):
     Lx = np.zeros((max(Li.size, 1), L))  # Li.size = Lp[nk] (unsigned: no mixing with 1)
     Di = np.zeros((nk, L))  # inverse pivots of the LDL'
     Y = np.zeros((nk, L))
-    dwork = np.zeros(L)
-    yi = np.zeros(L)
     wv = np.zeros((nk, L))
     res = np.zeros((nk, L))
     corr = np.zeros((nk, L))
     kv = np.zeros((nk, L))
-    nres = np.zeros(L)
-    prev = np.zeros(L)
-    tolv = np.zeros(L)
     rhs = np.zeros((nk, L))
     rhs2 = np.zeros((nk, L))
     sol1 = np.zeros((nk, L))
@@ -113,30 +108,28 @@ def solve_batch(tag, st, batch, settings, out):
     t1 = np.zeros((m, L))
     t2 = np.zeros((m, L))
     t3 = np.zeros((m, L))
-    tau = np.ones(L)
-    kappa = np.ones(L)
-    rtau = np.zeros(L)
-    xpx = np.zeros(L)
-    den = np.zeros(L)
-    mu = np.zeros(L)
-    sigma = np.zeros(L)
-    dtau = np.zeros(L)
-    dkappa = np.zeros(L)
-    dtau_a = np.zeros(L)
-    dkappa_a = np.zeros(L)
-    dkap = np.zeros(L)
-    alpha = np.zeros(L)
-    normb = np.zeros(L)
-    qxv, bzv = np.zeros(L), np.zeros(L)
-    normx, nrx, npx, naty = np.zeros(L), np.zeros(L), np.zeros(L), np.zeros(L)
-    normz, norms, nrz, nas = np.zeros(L), np.zeros(L), np.zeros(L), np.zeros(L)
-    sh = np.zeros(L)
-    ok = np.zeros(L, np.bool_)
-    dyn = np.zeros(L, np.bool_)
-    need = np.zeros(L, np.bool_)
-    pending = np.zeros(L, np.int64)
-    iters = np.zeros(L, np.int64)
-    owner = np.full(L, -1, np.int64)  # problem held by each lane (-1: none)
+    tmp = np.zeros((4, L))
+    # the lanes' scalars as rows of three blocks (36 allocations of L numbers each cost about 2 us of
+    # every call, 5 % of a one-lane solve; the (dim, L) arrays above stay apart: as rows of one
+    # block the 64-lane loops had to test them for overlap, 3 % slower)
+    bl = np.zeros((30, L))  # one number per lane
+    dwork, yi, nres, prev, tolv, tau, kappa, rtau, xpx, den, mu = (
+        bl[0], bl[1], bl[2], bl[3], bl[4], bl[5], bl[6], bl[7], bl[8], bl[9], bl[10],
+    )  # fmt: skip
+    sigma, dtau, dkappa, dtau_a, dkappa_a, dkap, alpha, normb, qxv, bzv = (
+        bl[11], bl[12], bl[13], bl[14], bl[15], bl[16], bl[17], bl[18], bl[19], bl[20],
+    )  # fmt: skip
+    normx, nrx, npx, naty, normz, norms, nrz, nas, sh = (
+        bl[21], bl[22], bl[23], bl[24], bl[25], bl[26], bl[27], bl[28], bl[29],
+    )  # fmt: skip
+    bb = np.zeros((3, L), np.bool_)
+    ok, dyn, need = bb[0], bb[1], bb[2]
+    bi = np.zeros((3, L), np.int64)
+    pending, iters, owner = bi[0], bi[1], bi[2]
+    for lane in range(L):
+        tau[lane] = 1.0
+        kappa[lane] = 1.0
+        owner[lane] = -1  # problem held by each lane (-1: none)
     reg = settings[S_STATIC_REG]
     deps, ddelta = settings[S_DYN_EPS], settings[S_DYN_DELTA]
     ir = (settings[S_IR_REL], settings[S_IR_ABS], int(settings[S_IR_MAX]))
@@ -148,7 +141,6 @@ def solve_batch(tag, st, batch, settings, out):
         normq = max(normq, abs(q[j]))
     patf = (nk, Lp, Li, Lx, Di, perm)
     kkt = (n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta)
-    tmp = np.zeros((4, L))
     work = (wv, res, corr, kv, nres, prev, tolv, tmp)
     nxt = np.int64(0)  # next problem to load (not a literal 0: refill would compile twice)
     # the row blocks of the KKT vectors as views (indexed from 0: no wrap-around test on n + r)
