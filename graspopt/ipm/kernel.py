@@ -158,6 +158,10 @@ def solve_batch(tag, st, batch, settings, out):
     ctl = (owner, pending, iters)
     sym = (nk, Kp, Ki, Lp, Li, rp_ptr, rp_i, rp_pos, sign)
     cones = (nz, nn, soc_start, soc_dim)
+    # every argument group built here, once: a tuple built in the loop increfs and decrefs each of
+    # its arrays (atomic operations) on every iteration, about 6 % of a one-lane solve
+    scaling, kpos = (w, eta), (pos_diag, pos_soc, pos_soc_ptr)
+    fac, fwork, dreg, fwd = (Lx, Di), (Y, dwork, yi), (deps, ddelta), (wv, corr)
     while True:
         residuals(tag, st, it, dat, resid, nrm)
         finish(tag, st, settings, it, dat, resid, nrm, ctl, out, normq)
@@ -167,7 +171,7 @@ def solve_batch(tag, st, batch, settings, out):
 
         # ---------------- factorise and solve [P, A'; A, -H] v = [-q; b] and the affine system
         nt_scaling(tag, s, z, nz, nn, soc_start, soc_dim, w, eta, lam, ok, tmp)
-        fill_h(tag, Kx, n, cones, (w, eta), (pos_diag, pos_soc, pos_soc_ptr), reg)
+        fill_h(tag, Kx, n, cones, scaling, kpos, reg)
         # two right-hand sides: [-q; b] (sol1) and the affine step's [-r_x; -r_z + s] (sol2),
         # forward-substituted during the factorisation (elimination order)
         for j in range(n):
@@ -183,7 +187,7 @@ def solve_batch(tag, st, batch, settings, out):
             for lane in range(L):
                 wv[k, lane] = rhs[pk, lane]
                 corr[k, lane] = rhs2[pk, lane]
-        ldl_factor(tag, sym, Kx, (Lx, Di), (Y, dwork, yi), (deps, ddelta), dyn, (wv, corr), True)
+        ldl_factor(tag, sym, Kx, fac, fwork, dreg, dyn, fwd, True)
         ldl_back2(tag, nk, Lp, Li, Lx, Di, perm, wv, sol1, corr, sol2)
         anyneed = False
         for lane in range(L):
