@@ -282,8 +282,29 @@ class NativeSolver(ReusableSolver):
         self._settings = np.array(
             [_IR_CODE[opts[k]] if k == "iterative_refinement" else float(opts[k]) for k in SETTING_KEYS]
         )
-        self.last: NativeResult | None = None
-        self._one: tuple[NDArray[np.float64], Batch, OneGather] | None = None  # buffers of single solves
+        self._last: NativeResult | None = None
+        self._last_one = False  # the latest answer is in the one-problem buffers (see `last`)
+        self._last_seconds = 0.0
+        #: buffers of single solves: gathered numbers, their Batch, the gather, the outputs and
+        #: the view of their ``[x | s | z | tau]``
+        self._one: tuple[NDArray[np.float64], Batch, OneGather, Output, NDArray[np.float64]] | None = None
+
+    @property
+    def last(self) -> NativeResult | None:
+        """The raw answer of this solver's latest call (None before the first).
+
+        After a one-problem :meth:`solve`, built on first access from the solver's kept output
+        buffers (a copy: the next solve writes them again).
+        """
+        if self._last_one:
+            assert self._one is not None
+            o = self._one[3]
+            self._last = NativeResult(
+                o.X.copy(), o.S.copy(), o.Z.copy(), o.TAU.copy(), o.KAPPA.copy(), o.STATUS.copy(), o.ITERS.copy(),
+                o.INFO.copy(), self._last_seconds,
+            )  # fmt: skip
+            self._last_one = False
+        return self._last
 
     # ------------------------------------------------------------------ arrays in, arrays out
     def arrays(
@@ -374,7 +395,7 @@ class NativeSolver(ReusableSolver):
         )
         status[broken] = STATUS_NAMES.index("NumericalError")
         res = NativeResult(x, s_, z, tau, kappa, status, iters, info, time.perf_counter() - t0)
-        self.last = res
+        self._last, self._last_one = res, False
         return res
 
     def _run(
@@ -437,17 +458,18 @@ class NativeSolver(ReusableSolver):
         t0 = time.perf_counter()
         warm = self.last if warm_start and self.last is not None and self.last.x.shape[0] == 1 else None
         if warm is None and self.engine == "numba":
-            res = self._solve_one(problem)
-        else:
-            data = assemble(problem)
-            res = self.solve_arrays(data.vals[None, :], data.b[None, :], data.p_diag[None, :], warm)
+            return self._solve_one(problem, t0)
+        data = assemble(problem)
+        res = self.solve_arrays(data.vals[None, :], data.b[None, :], data.p_diag[None, :], warm)
         return self._solution(problem, res, 0, time.perf_counter() - t0)
 
-    def _solve_one(self, problem: GraspProblem) -> NativeResult:
-        """:meth:`solve_arrays` of one cold-started problem, without the batch machinery around it.
+    def _solve_one(self, problem: GraspProblem, t0: float) -> Solution:
+        """:meth:`solve` of one cold-started problem, without the batch machinery around it.
 
-        The numbers are gathered straight into buffers kept by the solver (:class:`OneGather`:
-        the same bits as :func:`assemble`) and tested for finiteness in one sum; an answer
+        The numbers are gathered straight into buffers kept by the solver (:class:`OneGather`,
+        compiled: the same bits as :func:`assemble`) and tested for finiteness as they are
+        gathered; the kernel writes into output buffers kept by the solver too (the answer's
+        ``x`` and ``z`` are new arrays; :attr:`last` copies the buffers when asked). An answer
         that is not clean (status above ``DualInfeasible``, or non-finite numbers) and a
         problem with non-finite numbers take the general path instead, so the result is always
         the one :meth:`solve_arrays` gives.
@@ -461,42 +483,56 @@ class NativeSolver(ReusableSolver):
                 buf,
                 Batch(*views, np.zeros(1, np.bool_), np.zeros((1, n)), np.zeros((1, m)), np.zeros((1, m))),
                 OneGather(self.structure, compiled=True),
+                *_output_one(n, m),
             )
-        buf, batch, gather = one
-        if not gather.fill(problem, buf):  # NaN / Inf (or an overflow): the exact checks
-            return self.solve_arrays(batch.A_vals.copy(), batch.B_vals.copy(), batch.P_vals.copy())
-        t0 = time.perf_counter()
-        n, m = batch.P_vals.shape[1], batch.B_vals.shape[1]
-        out, head = _output_one(n, m)
-        entry = _ENTRY.get("one")
-        if entry is not None:  # the compiled entry point: no type dispatch (all arrays are ours)
-            entry((0,), self._structure, batch, self._settings, out)
-        else:
-            self._kernel(1, batch, self._settings, out)
-            found = _entry_point((0,), self._structure, batch, self._settings, out)
-            if found is not None:
-                _ENTRY["one"] = found
-        code = int(out.STATUS[0])
-        tau = float(out.TAU[0])
-        # x, s, z and tau lie side by side in ``head``: one sum tests them all
-        if code > 2 or (code in (0, 5) and not (tau > 0 and math.isfinite(head.sum()))):
-            return self.solve_arrays(batch.A_vals.copy(), batch.B_vals.copy(), batch.P_vals.copy())
-        res = NativeResult(*out, seconds=time.perf_counter() - t0)
-        self.last = res
-        return res
+        buf, batch, gather, out, head = one
+        if gather.fill(problem, buf):  # (else NaN / Inf or an overflow: the exact checks below)
+            t1 = time.perf_counter()
+            entry = _ENTRY.get("one")
+            if entry is not None:  # the compiled entry point: no type dispatch (all arrays are ours)
+                entry((0,), self._structure, batch, self._settings, out)
+            else:
+                self._kernel(1, batch, self._settings, out)
+                found = _entry_point((0,), self._structure, batch, self._settings, out)
+                if found is not None:
+                    _ENTRY["one"] = found
+            code = int(out.STATUS[0])
+            tau = float(out.TAU[0])
+            # x, s, z and tau lie side by side in ``head``: one sum tests them all
+            if code <= 2 and (code != 0 or (tau > 0 and math.isfinite(head.sum()))):
+                self._last_seconds = time.perf_counter() - t1
+                self._last_one = True
+                elapsed = time.perf_counter() - t0
+                return self._answer(problem, code, tau, out.X[0], out.Z[0], int(out.ITERS[0]), elapsed)
+        res = self.solve_arrays(batch.A_vals.copy(), batch.B_vals.copy(), batch.P_vals.copy())
+        return self._solution(problem, res, 0, time.perf_counter() - t0)
 
     def _solution(self, problem: GraspProblem, res: NativeResult, k: int, elapsed: float) -> Solution:
-        code = int(res.status[k])
-        tau = float(res.tau[k])
-        x = res.x[k] / tau if code in (0, 5) and tau > 0 else None  # with the margin variable
+        """Problem ``k``'s :class:`~graspopt.Solution` of a batch answer ``res``."""
+        return self._answer(
+            problem, int(res.status[k]), float(res.tau[k]), res.x[k], res.z[k], int(res.iterations[k]), elapsed
+        )
+
+    def _answer(
+        self,
+        problem: GraspProblem,
+        code: int,
+        tau: float,
+        x: NDArray[np.float64],
+        z: NDArray[np.float64],
+        iterations: int,
+        elapsed: float,
+    ) -> Solution:
+        """Interpret one answer: rows ``x``, ``z`` of the outputs (unscaled), ``elapsed`` [s]."""
+        solved = code in (0, 5) and tau > 0
         return interpret(
             self.name,
             problem,
             STATUS_NAMES[code],
-            x,
-            res.z[k] / tau if x is not None else res.z[k],  # a certificate candidate is only a direction
+            x / tau if solved else None,  # with the margin variable
+            z / tau if solved else z.copy(),  # a certificate candidate is only a direction
             elapsed=elapsed,
-            iterations=int(res.iterations[k]),
+            iterations=iterations,
             resolve=self._resolve,
             conic_pair=True,
         )

@@ -1,5 +1,8 @@
 """The native interior-point backend against Clarabel, itself, and known answers."""
 
+import dataclasses
+import time
+
 import numpy as np
 import pytest
 from hypothesis import example, given, settings
@@ -121,12 +124,32 @@ def test_single_solve_path_equals_solve_arrays(case):
     opts = {"max_iter": 3} if case == "max_iter" else {}
     solver = NativeSolver(p, **opts)
     d = assemble(p)
+    previous = None
     for _ in range(2):  # twice: the kept buffers must not carry anything over
-        short = solver._solve_one(p)
-        full = NativeSolver(p, **opts).solve_arrays(d.vals[None], d.b[None], d.p_diag[None])
+        sol = solver._solve_one(p, time.perf_counter())
+        short = solver.last
+        assert solver.last is short  # built once from the kept output buffers
+        full_solver = NativeSolver(p, **opts)
+        full = full_solver.solve_arrays(d.vals[None], d.b[None], d.p_diag[None])
         for f in ("x", "s", "z", "tau", "kappa", "status", "iterations", "info"):
             np.testing.assert_array_equal(getattr(short, f), getattr(full, f), err_msg=f)
-    assert solver.last is short
+        ref = full_solver._solution(p, full, 0, 0.0)
+        assert sol.status is ref.status and sol.raw_status == ref.raw_status and sol.iterations == ref.iterations
+        np.testing.assert_array_equal(sol.x, ref.x)
+        assert (sol.conic is None) == (ref.conic is None)
+        for a, b in zip(sol.conic or (), ref.conic or (), strict=True):
+            np.testing.assert_array_equal(a, b)
+        assert short is not previous
+        previous = short
+    # an earlier `last` is a copy: solving another problem (its own answer in the kept buffers)
+    # leaves it alone
+    q = dataclasses.replace(p, f_ext=np.array([0.3, -0.2, 0.5]), r_ext=np.zeros(3))
+    solver.solve(q)
+    if solver._last_one:  # (q took the short path: its answer is in the buffers)
+        assert not np.array_equal(solver._one[3].X, short.x)
+    assert solver.last is not short
+    for f in ("x", "s", "z", "tau", "kappa", "status", "iterations", "info"):
+        np.testing.assert_array_equal(getattr(short, f), getattr(full, f), err_msg=f)
     expect = {"feasible": "Solved", "infeasible": "PrimalInfeasible", "overflow": "InvalidData", "max_iter": None}
     if expect[case] is not None:
         assert short.names == [expect[case]]
