@@ -402,7 +402,15 @@ class Solution:
         else:
             xv = np.array(x, dtype=float)
         xv.setflags(write=False)
-        return cls(status, backend, xv, certificate, solve_time, iterations, raw_status, problem, conic)
+        # the frozen dataclass's __init__ sets each field through object.__setattr__ (about 2 us
+        # for nine fields, a twentieth of a native one-by-one solve); its instance dict is filled
+        # directly instead: the same fields, values and frozenness
+        out = object.__new__(cls)
+        out.__dict__.update(
+            status=status, backend=backend, x=xv, certificate=certificate, solve_time=solve_time,
+            iterations=iterations, raw_status=raw_status, problem=problem, conic=conic,
+        )  # fmt: skip
+        return out
 
     def summary(self) -> str:
         """Multi-line human-readable report."""

@@ -218,3 +218,20 @@ def test_clarabel_options_validated():
         go.solve(p, backend="clarabel", tol_nonsense=1.0)
     s = go.solve(p, backend="clarabel", max_iter=1)
     assert s.status is Status.NUMERICAL_FAILURE
+
+
+def test_solution_from_x_is_the_dataclass():
+    # from_x fills the frozen dataclass's fields directly (no __init__): every field, the same
+    # values, equality, frozenness and the lazily derived quantities as the constructor's
+    import dataclasses
+
+    p = random_feasible(np.random.default_rng(4), 3, "soft_elliptic")
+    a = go.solve(p, backend="clarabel")
+    names = [f.name for f in dataclasses.fields(go.Solution)]
+    b = go.Solution(*(getattr(a, k) for k in names))
+    assert set(names) <= set(a.__dict__)
+    assert a == b and repr(a) == repr(b)
+    np.testing.assert_array_equal(a.forces, b.forces)
+    assert a.objective == b.objective and not a.x.flags.writeable
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        a.status = Status.INFEASIBLE  # type: ignore[misc]
