@@ -241,6 +241,9 @@ def _invalid_rows(B: int, n: int, m: int) -> tuple[NDArray[Any], ...]:
 class NativeSolver(ReusableSolver):
     """Reusable native interior-point solver for one structure.
 
+    A solver keeps work buffers for one-problem solves (its gathered numbers and the kernel's
+    outputs): use one solver per thread.
+
     Parameters
     ----------
     problem : GraspProblem
