@@ -2,8 +2,8 @@
 
 :class:`~graspopt.backends._gather_one.OneGather` copies a problem's grasp matrix, packed row
 and wrench into its source buffer (one ``np.concatenate``); :func:`gather_one` does the rest in
-one compiled call instead of five numpy calls on tiny arrays (about 9 of the 10 us the gather
-took per problem): the reciprocals of the friction coefficients, the gather with its
+one compiled call instead of five numpy calls on tiny arrays (the gather of a 4-contact problem
+took about 10 us, now about 3.5 with the copy): the reciprocals of the friction coefficients, the gather with its
 coefficients, and the finiteness test of every gathered number. Each step is the same IEEE
 operation as the numpy version's (one division, one multiply per number: no fused
 operations), so the numbers are the same bits (tested).
