@@ -348,3 +348,42 @@ def test_stalled_warm_start_falls_back_to_a_cold_start():
     solver.solve(p)
     warm = solver.solve(moved, warm_start=True)
     assert warm.ok and _same_objective(warm, go.solve(moved, backend="clarabel"))
+
+
+@pytest.mark.skipif(not native.numba_available(), reason="the one-problem path is the compiled engine's")
+@pytest.mark.parametrize("model", MODELS)
+def test_single_solve_path_every_structure(model):
+    # the short one-problem path (compiled gather, kept output buffers) gives the general path's
+    # Solution bit for bit on every objective, bound pattern, free finger and infeasible problems
+    from graspopt.backends._conic import assemble
+
+    objectives = [
+        Objective.min_normal(),
+        Objective.min_squared(torsion_weight=0.7),
+        Objective.max_margin(normal_budget=9.0),
+        Objective.feasibility(),
+    ]
+    short_paths = 0
+    for n in (2, 5):
+        rng = np.random.default_rng([n, MODELS.index(model)])
+        for k in range(4):
+            p = random_feasible(rng, n, model) if k % 3 else random_infeasible(rng, n, model)
+            cs = tuple(dataclasses.replace(c, f_max=5.0 if (k + j) % 2 else np.inf) for j, c in enumerate(p.contacts))
+            free = (go.FreeContact([0.01, 0.0, 0.02], [0.1, 0.2, -0.3], torsion=0.01),) if k % 2 == 0 else ()
+            p = dataclasses.replace(p, contacts=cs, free=free)
+            for obj in objectives:
+                q = p.with_objective(obj)
+                solver = NativeSolver(q)
+                a = solver.solve(q)
+                short_paths += solver._last_one
+                d = assemble(q)
+                general = NativeSolver(q)
+                b = general._solution(q, general.solve_arrays(d.vals[None], d.b[None], d.p_diag[None]), 0, 0.0)
+                assert (a.status, a.raw_status, a.iterations) == (b.status, b.raw_status, b.iterations)
+                np.testing.assert_array_equal(a.x, b.x)
+                assert (a.conic is None) == (b.conic is None) and (a.certificate is None) == (b.certificate is None)
+                for u, v in zip(a.conic or (), b.conic or (), strict=True):
+                    np.testing.assert_array_equal(u, v)
+                if a.certificate is not None:
+                    np.testing.assert_array_equal(a.certificate.direction, b.certificate.direction)
+    assert short_paths > 0  # (the comparison is of the short path, not of the fallback)
