@@ -270,7 +270,7 @@ def _compiled_rows(
     out = np.zeros((R_, N, 3, P))
     flags = np.zeros(R_, np.int64)
     if not force_derivatives.signatures:  # first call in this process: compiled once per machine
-        from .backends.native import in_numba_cache
+        from .ipm.cache import in_numba_cache
 
         if not in_numba_cache(force_derivatives):
             _log.warning(

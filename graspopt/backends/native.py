@@ -45,24 +45,23 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MissingExtraError, ParameterError
-from ..ipm.layout import Batch, Output, Structure, new_output, structure_of
+from ..ipm.layout import Batch, Output, new_output
 from ..ipm.settings import DEFAULTS, INVALID_DATA, SETTING_KEYS, STATUS_NAMES
 from ..ipm.symbolic import KKTPattern, kkt_pattern
 from ..problem import GraspProblem, ObjectiveKind
-from ..problem import Structure as ProblemStructure
 from ..solution import Solution
 from . import _found
 from ._base import ReusableSolver, check_options
 from ._conic import assemble, batch_values
 from ._gather_one import OneGather
 from ._interpret import interpret
+from ._native_kernel import _ENTRY, _READY, _entry_point, _kernel_structure, kernel_ready
 
 __all__ = ["DEFAULTS", "NativeResult", "NativeSolver", "STATUS_NAMES"]
 
@@ -90,79 +89,6 @@ _RANGES: dict[str, tuple[float, float]] = {
 def numba_available() -> bool:
     """Whether the compiled engine can be used (numba installed), checked without importing it (once per process)."""
     return _found("numba")
-
-
-@lru_cache(maxsize=256)
-def _kernel_structure(st: ProblemStructure) -> Structure:
-    """Return the kernel's arrays of a problem structure (shared by its solvers; the kernel only reads them)."""
-    return structure_of(kkt_pattern(st))
-
-
-_READY: set[int] = set()  # lane counts whose kernel this process has loaded or compiled
-
-
-def kernel_ready(lanes: int) -> bool:
-    """Whether the kernel variant for ``lanes`` lanes can run without compiling first.
-
-    True when this process already ran it, or when numba's cache holds a compiled entry for
-    it whose source is current and whose CPU target (name and feature string, as numba's
-    codegen would choose them now, without starting it) is this process's: numba's own index.
-    """
-    if lanes in _READY:
-        return True
-    known = _IN_CACHE.get(lanes)
-    if known is None:
-        known = _IN_CACHE[lanes] = _cached_entry(lanes)
-    return known
-
-
-#: compiled entry point of the one-lane kernel for the arguments of NativeSolver._solve_one, whose
-#: types are the same for every structure and solver (C-contiguous writeable float64/int64/bool
-#: arrays the adapter builds itself): numba's type dispatch of a NamedTuple of 19 arrays costs
-#: about 5 us of a 60 us solve
-_ENTRY: dict[str, Callable[..., None]] = {}
-
-
-def _entry_point(*args: Any) -> Callable[..., None] | None:
-    """Return the compiled entry point of ``kernel.solve_batch`` for the types of ``args`` (None: not compiled)."""
-    from ..ipm import kernel as kern
-
-    ov = kern.solve_batch.overloads.get(tuple(kern.solve_batch.typeof_pyval(a) for a in args))
-    return getattr(ov, "entry_point", None)
-
-
-#: lane count -> whether numba's cache held a usable entry when first asked in this process (the
-#: index is read once: auto routing asks on every solve; what this process compiles is in _READY)
-_IN_CACHE: dict[int, bool] = {}
-
-
-def _cached_entry(lanes: int) -> bool:
-    """Read numba's cache index for an entry of ``lanes`` lanes for this CPU target."""
-    if not numba_available():
-        return False
-    from ..ipm import kernel as kern
-
-    return in_numba_cache(kern.solve_batch, lambda sig: getattr(sig[0], "count", None) == lanes)
-
-
-def in_numba_cache(disp: Any, match: Any = None) -> bool:
-    """Whether numba's cache index holds an entry of the dispatcher ``disp`` for this CPU target.
-
-    ``match(signature)`` narrows it to some signatures (all by default). The target is the
-    codegen's own ``magic_tuple()`` (triple, CPU name, feature string), the key numba's cache
-    itself uses: read from the dispatcher's target context, which exists as soon as a function
-    is decorated (``numba.config.CPU_FEATURES`` changed afterwards, as :mod:`cpg` does to lift
-    the 256-bit preference, no longer moves it: reading the config made this check say "not
-    cached" after ``import cpg``, and print a false "compiling" line).
-    """
-    try:
-        target = tuple(disp.targetctx.codegen().magic_tuple())
-        index = disp._cache._cache_file._load_index()  # numba's cache index: {(signature, target): ...}
-    except Exception:  # noqa: BLE001 - an unreadable cache only means "not ready"
-        return False
-    return any(
-        (match is None or match(k[0])) and tuple(k[1]) == target for k in index if isinstance(k, tuple) and len(k) >= 2
-    )
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,8 @@ numba keys a cached function on a hash of its own file only. An entry point's ca
 code also holds the functions it calls from other modules (compiled into it), so a change in
 ``cones.py`` alone would leave the cached ``kernel.solve_batch`` running the old cone code -- on
 a developer's machine, and after an upgrade that changes a module but not ``kernel.py``.
-:func:`key_on_sources` makes the key the hash of all of them.
+:func:`key_on_sources` makes the key the hash of all of them; :func:`in_numba_cache` reads
+numba's own index (no numba import here: both take the dispatcher).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-__all__ = ["key_on_sources", "sources_digest"]
+__all__ = ["in_numba_cache", "key_on_sources", "sources_digest"]
 
 
 def sources_digest(modules: list[ModuleType]) -> bytes:
@@ -36,3 +37,23 @@ def key_on_sources(dispatcher: Any, modules: list[ModuleType]) -> None:
     cache_file = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
     if cache_file is not None and hasattr(cache_file, "_source_stamp"):
         cache_file._source_stamp = sources_digest(modules)
+
+
+def in_numba_cache(disp: Any, match: Any = None) -> bool:
+    """Whether numba's cache index holds an entry of the dispatcher ``disp`` for this CPU target.
+
+    ``match(signature)`` narrows it to some signatures (all by default). The target is the
+    codegen's own ``magic_tuple()`` (triple, CPU name, feature string), the key numba's cache
+    itself uses: read from the dispatcher's target context, which exists as soon as a function
+    is decorated (``numba.config.CPU_FEATURES`` changed afterwards, as :mod:`cpg` does to lift
+    the 256-bit preference, no longer moves it: reading the config made this check say "not
+    cached" after ``import cpg``, and print a false "compiling" line).
+    """
+    try:
+        target = tuple(disp.targetctx.codegen().magic_tuple())
+        index = disp._cache._cache_file._load_index()  # numba's cache index: {(signature, target): ...}
+    except Exception:  # noqa: BLE001 - an unreadable cache only means "not ready"
+        return False
+    return any(
+        (match is None or match(k[0])) and tuple(k[1]) == target for k in index if isinstance(k, tuple) and len(k) >= 2
+    )

@@ -62,7 +62,7 @@ def test_a_change_in_a_dependency_invalidates_the_cached_entry(tmp_path):
             """
         )
     )
-    probe = "import kpkg.ent as e; from graspopt.backends.native import in_numba_cache as c; print(c(e.f)); e.f(1.0)"
+    probe = "import kpkg.ent as e; from graspopt.ipm.cache import in_numba_cache as c; print(c(e.f)); e.f(1.0)"
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(tmp_path))
 
     def cached() -> str:

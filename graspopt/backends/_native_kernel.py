@@ -1,0 +1,74 @@
+"""The compiled kernel as the native adapter sees it: readiness, entry points, structure arrays.
+
+Whether a kernel variant can run without compiling first (this process ran it, or numba's
+cache holds it for this CPU target: :func:`kernel_ready`, asked by ``backend="auto"``), the
+compiled entry point of the one-lane kernel for the one-problem path (no type dispatch), and
+the kernel's arrays of each problem structure (computed once, shared by its solvers).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import lru_cache
+from typing import Any
+
+from ..ipm.cache import in_numba_cache
+from ..ipm.layout import Structure, structure_of
+from ..ipm.symbolic import kkt_pattern
+from ..problem import Structure as ProblemStructure
+from . import _found
+
+__all__ = ["kernel_ready"]
+
+
+@lru_cache(maxsize=256)
+def _kernel_structure(st: ProblemStructure) -> Structure:
+    """Return the kernel's arrays of a problem structure (shared by its solvers; the kernel only reads them)."""
+    return structure_of(kkt_pattern(st))
+
+
+_READY: set[int] = set()  # lane counts whose kernel this process has loaded or compiled
+
+
+def kernel_ready(lanes: int) -> bool:
+    """Whether the kernel variant for ``lanes`` lanes can run without compiling first.
+
+    True when this process already ran it, or when numba's cache holds a compiled entry for
+    it whose source is current and whose CPU target (name and feature string, as numba's
+    codegen would choose them now, without starting it) is this process's: numba's own index.
+    """
+    if lanes in _READY:
+        return True
+    known = _IN_CACHE.get(lanes)
+    if known is None:
+        known = _IN_CACHE[lanes] = _cached_entry(lanes)
+    return known
+
+
+#: compiled entry point of the one-lane kernel for the arguments of NativeSolver._solve_one, whose
+#: types are the same for every structure and solver (C-contiguous writeable float64/int64/bool
+#: arrays the adapter builds itself): numba's type dispatch of a NamedTuple of 19 arrays costs
+#: about 5 us of a 60 us solve
+_ENTRY: dict[str, Callable[..., None]] = {}
+
+
+def _entry_point(*args: Any) -> Callable[..., None] | None:
+    """Return the compiled entry point of ``kernel.solve_batch`` for the types of ``args`` (None: not compiled)."""
+    from ..ipm import kernel as kern
+
+    ov = kern.solve_batch.overloads.get(tuple(kern.solve_batch.typeof_pyval(a) for a in args))
+    return getattr(ov, "entry_point", None)
+
+
+#: lane count -> whether numba's cache held a usable entry when first asked in this process (the
+#: index is read once: auto routing asks on every solve; what this process compiles is in _READY)
+_IN_CACHE: dict[int, bool] = {}
+
+
+def _cached_entry(lanes: int) -> bool:
+    """Read numba's cache index for an entry of ``lanes`` lanes for this CPU target."""
+    if not _found("numba"):
+        return False
+    from ..ipm import kernel as kern
+
+    return in_numba_cache(kern.solve_batch, lambda sig: getattr(sig[0], "count", None) == lanes)
