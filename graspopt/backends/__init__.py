@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import threading
+from collections import OrderedDict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -164,8 +166,38 @@ def solve(problem: GraspProblem, backend: str = "auto", **options: Any) -> Solut
     -------
     Solution
         Always returned: infeasibility, unboundedness and numerical trouble are in ``status``.
+
+    Notes
+    -----
+    Without options, the native backend's solver of each structure is kept (per thread, the
+    :data:`_KEEP` most recent structures) and reused by later calls: a native solve starts
+    cold every time and rewrites all it keeps, so the answer is the same bits as a new
+    solver's (tested), about 50 us sooner.
     """
-    return make_solver(problem, backend, **options).solve(problem)
+    require_problem(problem)
+    info = _resolve(backend, 1, options)
+    if options or info.name not in _REUSABLE:
+        return make_solver(problem, info.name, **options).solve(problem)
+    kept = getattr(_KEPT, "solvers", None)
+    if kept is None:
+        kept = _KEPT.solvers = OrderedDict()
+    key = (info.name, problem.structure)
+    solver = kept.get(key)
+    if solver is None:
+        solver = kept[key] = make_solver(problem, info.name)
+        if len(kept) > _KEEP:
+            kept.popitem(last=False)
+    else:
+        kept.move_to_end(key)
+    return solver.solve(problem)
+
+
+#: backends whose solve is independent of what the solver solved before (the native one starts
+#: every problem cold and rewrites its buffers), so :func:`solve` may keep one solver per structure
+_REUSABLE = frozenset({"native"})
+#: structures whose solver :func:`solve` keeps, per thread (a solver keeps buffers: one per thread)
+_KEEP = 32
+_KEPT = threading.local()
 
 
 def solve_many(problems: Iterable[GraspProblem], backend: str = "auto", **options: Any) -> Sequence[Solution]:

@@ -387,3 +387,49 @@ def test_single_solve_path_every_structure(model):
                 if a.certificate is not None:
                     np.testing.assert_array_equal(a.certificate.direction, b.certificate.direction)
     assert short_paths > 0  # (the comparison is of the short path, not of the fallback)
+
+
+@pytest.mark.skipif(not native.numba_available(), reason="the kept solvers are the compiled engine's")
+def test_front_door_keeps_solvers_without_changing_answers():
+    # go.solve keeps the native solver of each structure (per thread) and reuses it: every answer
+    # must be the bits a new solver gives, whatever was solved before, in any thread
+    import threading
+
+    from graspopt import backends
+
+    rng = np.random.default_rng(30)
+    probs = [random_feasible(rng, n, m) for n in (2, 3) for m in MODELS] + [random_infeasible(rng, 3, "point")]
+    fresh = [NativeSolver(p).solve(p) for p in probs]
+
+    def same(a, b):
+        assert (a.status, a.raw_status, a.iterations) == (b.status, b.raw_status, b.iterations)
+        np.testing.assert_array_equal(a.x, b.x)
+        for u, v in zip(a.conic or (), b.conic or (), strict=True):
+            np.testing.assert_array_equal(u, v)
+
+    for order in (probs, probs[::-1], probs + probs):  # other histories of the kept solvers
+        for p in order:
+            same(go.solve(p, backend="native"), fresh[probs.index(p)])
+    kept = backends._KEPT.solvers
+    assert {k[1] for k in kept} == {p.structure for p in probs}
+    got: dict[int, list] = {}
+
+    def work(t):
+        got[t] = [go.solve(p, backend="native") for p in (probs if t % 2 else probs[::-1]) for _ in range(3)]
+
+    threads = [threading.Thread(target=work, args=(t,)) for t in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    for t, sols in got.items():
+        order = probs if t % 2 else probs[::-1]
+        for k, s in enumerate(sols):
+            same(s, fresh[probs.index(order[k // 3])])
+    # the number of kept structures is bounded
+    for n in range(1, 9):
+        for m in MODELS:
+            for kind in (Objective.min_normal(), Objective.feasibility()):
+                p = random_feasible(rng, n, m).with_objective(kind)
+                go.solve(p, backend="native")
+    assert len(backends._KEPT.solvers) == backends._KEEP
