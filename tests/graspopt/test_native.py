@@ -411,7 +411,7 @@ def test_front_door_keeps_solvers_without_changing_answers():
         for p in order:
             same(go.solve(p, backend="native"), fresh[probs.index(p)])
     kept = backends._KEPT.solvers
-    assert {k[1] for k in kept} == {p.structure for p in probs}
+    assert {p.structure for p in probs} <= {k[1] for k in kept}  # (other tests' structures may be kept too)
     got: dict[int, list] = {}
 
     def work(t):
