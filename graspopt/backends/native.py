@@ -8,9 +8,12 @@ Clarabel's homogeneous embedding (so infeasible and unbounded problems are detec
 the equilibrium multipliers as the certificate, verified independently by
 :func:`~graspopt.solution.verify_certificate`), Nesterov-Todd scaling and Mehrotra's
 predictor-corrector; tolerances are Clarabel's defaults, with two differences: the primal
-residual is measured against ``max(1, ||b||)`` only (Clarabel adds ``||x||`` and ``||s||``;
-without its equilibration that let equilibrium residuals reach 1.3e-7 N on 8-contact
-problems), and max-margin problems use gap tolerances of 1e-10 (:data:`MAX_MARGIN_GAP_TOL`;
+residual of each row is measured against ``max(1, |b_i|)``, its own right-hand side (Clarabel
+divides the whole residual by ``max(1, ||b|| + ||x|| + ||s||)``; without its equilibration that
+let equilibrium residuals reach 1.3e-7 N on 8-contact problems, and one norm over all of ``b``
+let a 20 N normal budget loosen the equilibrium rows' tolerance twentyfold: a degenerate
+max-margin problem stopped with a moment residual of 3e-8 N m and a margin 19 % too high), and
+max-margin problems use gap tolerances of 1e-10 (:data:`MAX_MARGIN_GAP_TOL`;
 at 1e-8 the margin was seen up to 4e-5 short on degenerate two-contact problems, with Clarabel
 too). Every problem starts from ``x = 0, s = z = e`` (where the scaling is the identity), so it
 takes its first step in the pass that loads it.
@@ -108,7 +111,8 @@ class NativeResult:
     iterations : ndarray of int, shape (B,)
         Interior-point iterations.
     info : ndarray, shape (B, 5)
-        Primal cost, dual cost, absolute gap, primal and dual residuals at the end.
+        Primal cost, dual cost, absolute gap, primal residual (each row relative to
+        ``max(1, |b_i|)``) and dual residual at the end.
     seconds : float
         Wall time of the kernel call [s].
     """

@@ -18,7 +18,7 @@ lanes never mix, so a lane's numerical trouble cannot spoil another's answer. Wo
 are allocated once per batch. The entry point :func:`solve_batch` takes the named groups of
 :mod:`.layout` (:class:`~.layout.Structure`, :class:`~.layout.Batch`, :class:`~.layout.Output`);
 inside, arrays travel in small tuples: the iterate ``it = (x, s, z, tau, kappa)``, the lanes'
-numbers ``dat = (A values, b, P diagonal, norm of b)``, the residuals ``res`` and their norms
+numbers ``dat = (A values, b, P diagonal)``, the residuals ``res`` and their norms
 ``nrm``, the lanes' bookkeeping ``ctl = (owner, pending status, iterations)``. Each phase of an
 iteration is its own compiled function (numba types a few small functions much faster than one
 large one).
@@ -112,15 +112,15 @@ def solve_batch(tag, st, batch, settings, out):
     # the lanes' scalars as rows of three blocks (36 allocations of L numbers each cost about 2 us of
     # every call, 5 % of a one-lane solve; the (dim, L) arrays above stay apart: as rows of one
     # block the 64-lane loops had to test them for overlap, 3 % slower)
-    bl = np.zeros((30, L))  # one number per lane
+    bl = np.zeros((29, L))  # one number per lane
     dwork, yi, nres, prev, tolv, tau, kappa, rtau, xpx, den, mu = (
         bl[0], bl[1], bl[2], bl[3], bl[4], bl[5], bl[6], bl[7], bl[8], bl[9], bl[10],
     )  # fmt: skip
-    sigma, dtau, dkappa, dtau_a, dkappa_a, dkap, alpha, normb, qxv, bzv = (
-        bl[11], bl[12], bl[13], bl[14], bl[15], bl[16], bl[17], bl[18], bl[19], bl[20],
+    sigma, dtau, dkappa, dtau_a, dkappa_a, dkap, alpha, qxv, bzv = (
+        bl[11], bl[12], bl[13], bl[14], bl[15], bl[16], bl[17], bl[18], bl[19],
     )  # fmt: skip
     normx, nrx, npx, naty, normz, norms, nrz, nas, sh = (
-        bl[21], bl[22], bl[23], bl[24], bl[25], bl[26], bl[27], bl[28], bl[29],
+        bl[20], bl[21], bl[22], bl[23], bl[24], bl[25], bl[26], bl[27], bl[28],
     )  # fmt: skip
     bb = np.zeros((3, L), np.bool_)
     ok, dyn, need = bb[0], bb[1], bb[2]
@@ -152,7 +152,7 @@ def solve_batch(tag, st, batch, settings, out):
     # that loads it (no separate initialisation solve; on the benchmark sets this start also
     # needs about one iteration fewer than Clarabel's least-squares one)
     it = (x, s, z, tau, kappa)
-    dat = (av, bv, pv, normb)
+    dat = (av, bv, pv)
     resid = (rx, rz, px, aty, rtau, xpx, qxv, bzv)
     nrm = (normx, nrx, npx, naty, normz, norms, nrz, nas)
     ctl = (owner, pending, iters)

@@ -58,7 +58,7 @@ def _load(lane, bi, batch, dat, Kx, st, reg, it, res):
     residuals after a refill (nearly every iteration with 64 lanes, about 8 % of the kernel).
     """
     A_vals, B_vals, P_vals = batch.A_vals, batch.B_vals, batch.P_vals
-    av, bv, pv, normb = dat
+    av, bv, pv = dat
     x, s, z, tau, kappa = it
     rx, rz, px, aty, rtau, xpx, qxv, bzv = res
     pos_a, pos_diag, a_rows, a_cols, q = st.pos_a, st.pos_diag, st.a_rows, st.a_cols, st.q
@@ -74,13 +74,10 @@ def _load(lane, bi, batch, dat, Kx, st, reg, it, res):
         xp += x[j, lane] * pxj
         aty[j, lane] = 0.0
     xpx[lane] = xp
-    nb = 0.0
     for r in range(m):
         br = B_vals[bi, r]
         bv[r, lane] = br
-        nb = max(nb, abs(br))
         rz[r, lane] = s[r, lane] - br * tl
-    normb[lane] = nb
     for k in range(nnza):
         a = A_vals[bi, k]
         av[k, lane] = a
@@ -108,7 +105,7 @@ def residuals(tag, st, it, dat, res, nrm):
     L = len(tag)
     a_rows, a_cols, q = st.a_rows, st.a_cols, st.q
     x, s, z, tau, kappa = it
-    av, bv, pv, normb = dat
+    av, bv, pv = dat
     rx, rz, px, aty, rtau, xpx, qxv, bzv = res
     normx, nrx, npx, naty, normz, norms, nrz, nas = nrm
     for lane in range(L):
@@ -145,7 +142,8 @@ def residuals(tag, st, it, dat, res, nrm):
             bzv[lane] += bv[r, lane] * z[r, lane]
             normz[lane] = max(normz[lane], abs(z[r, lane]))
             norms[lane] = max(norms[lane], abs(s[r, lane]))
-            nrz[lane] = max(nrz[lane], abs(rz[r, lane]))
+            # each row's primal residual relative to its own right-hand side (see finish)
+            nrz[lane] = max(nrz[lane], abs(rz[r, lane]) / max(1.0, abs(bv[r, lane])))
             nas[lane] = max(nas[lane], abs(rz[r, lane] + bv[r, lane] * tau[lane]))
     for lane in range(L):
         rtau[lane] = qxv[lane] + bzv[lane] + kappa[lane] + xpx[lane] / tau[lane]
@@ -153,11 +151,17 @@ def residuals(tag, st, it, dat, res, nrm):
 
 @_jit
 def finish(tag, st, settings, it, dat, res, nrm, ctl, out, normq):
-    """Termination test of the running lanes; a finished lane writes its answer and is freed."""
+    """Termination test of the running lanes; a finished lane writes its answer and is freed.
+
+    The primal residual ``nrz`` is each row's ``|A x + s - b tau|`` over ``max(1, |b_i|)``
+    (:func:`residuals`): one norm over all of ``b`` let a large normal budget or force bound
+    loosen the equilibrium rows' tolerance (a degenerate max-margin problem stopped with a
+    moment residual of 3e-8 N m against a 20 N budget, its margin 19 % too high).
+    """
     n, m = st.dims[0], st.dims[1]
     L = len(tag)
     x, s, z, tau, kappa = it
-    av, bv, pv, normb = dat
+    av, bv, pv = dat
     rx, rz, px, aty, rtau, xpx, qxv, bzv = res
     normx, nrx, npx, naty, normz, norms, nrz, nas = nrm
     owner, pending, iters = ctl
@@ -191,7 +195,7 @@ def finish(tag, st, settings, it, dat, res, nrm, ctl, out, normq):
                 ia, irr, ktt = settings[S_RINF_ABS], settings[S_RINF_REL], settings[S_RKT]
             solved = (
                 (gap_abs < ga or gap_rel < gr)
-                and res_p < fe * max(1.0, normb[lane])
+                and res_p < fe
                 and res_d < fe * max(1.0, normq + (normx[lane] + normz[lane]) / tl)
             )
             if kt <= 1.0 and solved:

@@ -76,7 +76,7 @@ class Output(NamedTuple):
     KAPPA: F  #: (B,)
     STATUS: I  #: (B,) codes of :data:`~graspopt.ipm.settings.STATUS_NAMES`
     ITERS: I  #: (B,)
-    INFO: F  #: (B, 5) primal cost, dual cost, gap, primal and dual residual
+    INFO: F  #: (B, 5) primal cost, dual cost, gap, primal residual (rows relative to max(1, |b_i|)), dual residual
 
 
 def structure_of(pat: KKTPattern) -> Structure:

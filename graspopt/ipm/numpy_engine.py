@@ -182,7 +182,7 @@ def solve_batch(pat: KKTPattern, batch: Batch, settings: F, out: Output) -> None
     K0[:, n:, :n] = Am
     idx = np.arange(n)
     K0[:, idx, idx] = P_vals
-    normb = np.abs(B_vals).max(axis=1)
+    bscale = np.maximum(1.0, np.abs(B_vals))  # each row's primal residual against its own |b| (see lanes.finish)
     normq = float(np.abs(q).max(initial=0.0))
     active = np.ones(B, bool)
     diag = np.arange(nk)
@@ -245,7 +245,7 @@ def solve_batch(pat: KKTPattern, batch: Batch, settings: F, out: Output) -> None
             gap_abs = np.abs(pcost - dcost)
             gap_rel = gap_abs / np.maximum(1.0, np.minimum(np.abs(pcost), np.abs(dcost)))
             nx_, ns_, nzz = (np.abs(a).max(axis=1) for a in (x, s, z))
-            res_p = np.abs(rz).max(axis=1) / tau
+            res_p = (np.abs(rz) / bscale).max(axis=1) / tau
             res_d = np.abs(rx).max(axis=1) / tau
             kt = kappa / tau
             inf_p = np.abs(aty).max(axis=1) / np.maximum(1.0, nzz)
@@ -256,7 +256,7 @@ def solve_batch(pat: KKTPattern, batch: Batch, settings: F, out: Output) -> None
             open_ = active & (found < 0) & (final if level else True)
             solved = (
                 ((gap_abs < st[pre + "gap_abs"]) | (gap_rel < st[pre + "gap_rel"]))
-                & (res_p < st[pre + "feas"] * np.maximum(1.0, normb))
+                & (res_p < st[pre + "feas"])
                 & (res_d < st[pre + "feas"] * np.maximum(1.0, normq + (nx_ + nzz) / tau))
             )
             check_inf = ((kt > st[pre + "ktratio"]) | final) & (iters > 0)

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import graspopt as go
@@ -87,6 +87,9 @@ OBJECTIVES = [
     model=st.sampled_from(MODELS + (None,)),
     obj=st.integers(0, 2),
 )
+# two nearly coincident contacts, max margin with a 20 N budget: native stopped with its moment
+# residual 3e-8 (tolerated against the budget's scale) and a margin 19 % too high
+@example(seed=665, n=2, model="soft_linear", obj=2)
 def test_backends_agree_on_random_feasible(seed, n, model, obj):
     rng = np.random.default_rng(seed)
     p = random_feasible(rng, n, model, OBJECTIVES[obj])
@@ -97,7 +100,7 @@ def test_backends_agree_on_random_feasible(seed, n, model, obj):
     ref = go.solve(p, backend="clarabel", **tight)
     assert ref.status is Status.OPTIMAL
     for b, s in sols.items():
-        if b == "clarabel" and obj == 2:
+        if b in ("clarabel", "cvxpy") and obj == 2:  # (cvxpy runs Clarabel at its default tolerances)
             assert s.ok and s.objective == pytest.approx(ref.objective, rel=1e-4)
             continue
         if b == "casadi" and s.status is Status.NUMERICAL_FAILURE:
