@@ -13,7 +13,7 @@ from functools import lru_cache
 from typing import Any
 
 from ..ipm.cache import in_numba_cache
-from ..ipm.layout import Structure, structure_of
+from ..ipm.layout import Packed, pack, structure_of
 from ..ipm.symbolic import kkt_pattern
 from ..problem import Structure as ProblemStructure
 from . import _found
@@ -22,9 +22,9 @@ __all__ = ["kernel_ready"]
 
 
 @lru_cache(maxsize=256)
-def _kernel_structure(st: ProblemStructure) -> Structure:
-    """Return the kernel's arrays of a problem structure (shared by its solvers; the kernel only reads them)."""
-    return structure_of(kkt_pattern(st))
+def _kernel_structure(st: ProblemStructure) -> Packed:
+    """Return the kernel's arrays of a problem structure, packed (shared by its solvers; the kernel only reads them)."""
+    return pack(structure_of(kkt_pattern(st)))
 
 
 _READY: set[int] = set()  # lane counts whose kernel this process has loaded or compiled

@@ -16,12 +16,12 @@ compiled separately with constant trip counts (``L = 1`` runs 1.6x faster than a
 A lane that has converged is frozen (its iterate no longer changes) while the others go on;
 lanes never mix, so a lane's numerical trouble cannot spoil another's answer. Work arrays
 are allocated once per batch. The entry point :func:`solve_batch` takes the named groups of
-:mod:`.layout` (:class:`~.layout.Structure`, :class:`~.layout.Batch`, :class:`~.layout.Output`);
-inside, arrays travel in small tuples: the iterate ``it = (x, s, z, tau, kappa)``, the lanes'
-numbers ``dat = (A values, b, P diagonal)``, the residuals ``res`` and their norms
-``nrm``, the lanes' bookkeeping ``ctl = (owner, pending status, iterations)``. Each phase of an
-iteration is its own compiled function (numba types a few small functions much faster than one
-large one).
+:mod:`.layout` (:class:`~.layout.Packed`, the :class:`~.layout.Structure` in four arrays;
+:class:`~.layout.Batch`; :class:`~.layout.Output`); inside, arrays travel in small tuples: the
+iterate ``it = (x, s, z, tau, kappa)``, the lanes' numbers ``dat = (A values, b, P diagonal)``,
+the residuals ``res`` and their norms ``nrm``, the lanes' bookkeeping ``ctl = (owner, pending
+status, iterations)``. Each phase of an iteration is its own compiled function (numba types a
+few small functions much faster than one large one).
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ from .settings import (
     INNER,
     INSUFF,
     NUMERR,
+    RETURNS,
     S_DYN_DELTA,
     S_DYN_EPS,
     S_IR_ABS,
@@ -56,15 +57,51 @@ from .settings import (
 
 _jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
 _entry = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+_returns = njit(fastmath=FASTMATH, error_model="numpy", **RETURNS)
 
 
 # ----------------------------------------------------------------------------------------
 # the solver
 
 
+@_returns
+def unpack(pk):
+    """Return the :class:`~.layout.Structure` of views into the arrays of ``pk`` (:class:`~.layout.Packed`)."""
+    c, i, u, f = pk.cut, pk.ints, pk.uints, pk.floats
+    return layout.Structure(
+        i[c[0] : c[1]], i[c[2] : c[3]], i[c[4] : c[5]], u[c[6] : c[7]], u[c[8] : c[9]], f[c[10] : c[11]],
+        u[c[12] : c[13]], u[c[14] : c[15]], u[c[16] : c[17]], f[c[18] : c[19]], u[c[20] : c[21]],
+        u[c[22] : c[23]], u[c[24] : c[25]], i[c[26] : c[27]], u[c[28] : c[29]], u[c[30] : c[31]],
+        u[c[32] : c[33]], u[c[34] : c[35]], u[c[36] : c[37]],
+    )  # fmt: skip
+
+
+@_returns
+def _work(W, cur, rows, L, fill):
+    """Return a ``(rows, L)`` work array, every entry ``fill``.
+
+    One lane: the next ``rows`` rows of the block ``W`` (``cur[0]``, the first free row, moves on);
+    else an allocation of its own.
+    """
+    if L == 1:
+        a = cur[0]
+        cur[0] = a + rows
+        v = W[a : a + rows]
+        if fill != 0.0:
+            v[:] = fill
+        return v
+    if fill != 0.0:
+        return np.full((rows, L), fill)
+    return np.zeros((rows, L))
+
+
 @_entry
-def solve_batch(tag, st, batch, settings, out):
-    """Solve ``batch`` (:class:`~.layout.Batch`) of structure ``st`` into ``out``; ``L = len(tag)`` lanes."""
+def solve_batch(tag, packed, batch, settings, out):
+    """Solve ``batch`` (:class:`~.layout.Batch`) of the structure ``packed`` (:class:`~.layout.Packed`) into ``out``.
+
+    ``L = len(tag)`` lanes.
+    """
+    st = unpack(packed)
     dims, soc_start, soc_dim, a_rows, a_cols, q = st.dims, st.soc_start, st.soc_dim, st.a_rows, st.a_cols, st.q
     Kp, Ki, perm, sign = st.Kp, st.Ki, st.perm, st.sign
     pos_diag, pos_soc, pos_soc_ptr = st.pos_diag, st.pos_soc, st.pos_soc_ptr
@@ -74,41 +111,48 @@ def solve_batch(tag, st, batch, settings, out):
     nsoc = soc_start.size
     nnza = a_rows.size
     L = len(tag)  # lanes: a tuple's length is a compile-time constant
-    # ---- work arrays (dim, L), allocated once
-    Kx = np.zeros((Ki.size, L))
-    Lx = np.zeros((max(Li.size, 1), L))  # Li.size = Lp[nk] (unsigned: no mixing with 1)
-    Di = np.zeros((nk, L))  # inverse pivots of the LDL'
-    Y = np.zeros((nk, L))
-    wv = np.zeros((nk, L))
-    res = np.zeros((nk, L))
-    corr = np.zeros((nk, L))
-    kv = np.zeros((nk, L))
-    rhs = np.zeros((nk, L))
-    rhs2 = np.zeros((nk, L))
-    sol1 = np.zeros((nk, L))
-    sol2 = np.zeros((nk, L))
-    av = np.zeros((nnza, L))
-    bv = np.zeros((m, L))
-    pv = np.zeros((n, L))
-    x = np.zeros((n, L))
-    s = np.ones((m, L))
-    z = np.ones((m, L))
-    rx = np.zeros((n, L))
-    rz = np.zeros((m, L))
-    px = np.zeros((n, L))
-    aty = np.zeros((n, L))
-    w = np.ones((m, L))
-    eta = np.ones((max(nsoc, 1), L))
-    lam = np.ones((m, L))
-    dx = np.zeros((n, L))
-    dz = np.zeros((m, L))
-    ds = np.zeros((m, L))
-    dsa = np.zeros((m, L))
-    dza = np.zeros((m, L))
-    t1 = np.zeros((m, L))
-    t2 = np.zeros((m, L))
-    t3 = np.zeros((m, L))
-    tmp = np.zeros((4, L))
+    # ---- work arrays (dim, L), allocated once; with one lane as views of one block (two allocations
+    # instead of 34, about 1 us of a 40 us solve; with lanes each its own: as views of one block the
+    # vectorised loops test them for overlap, 2-3 % slower)
+    nw = Ki.size + max(Li.size, 1) + 10 * nk + nnza + 6 * n + 13 * m + max(nsoc, 1) + 4
+    W = np.zeros((nw if L == 1 else 0, L))
+    cur = np.zeros(1, np.int64)
+    Kx = _work(W, cur, Ki.size, L, 0.0)
+    Lx = _work(W, cur, max(Li.size, 1), L, 0.0)  # Li.size = Lp[nk] (unsigned: no mixing with 1)
+    Di = _work(W, cur, nk, L, 0.0)  # inverse pivots of the LDL'
+    Y = _work(W, cur, nk, L, 0.0)
+    wv = _work(W, cur, nk, L, 0.0)
+    res = _work(W, cur, nk, L, 0.0)
+    corr = _work(W, cur, nk, L, 0.0)
+    kv = _work(W, cur, nk, L, 0.0)
+    rhs = _work(W, cur, nk, L, 0.0)
+    rhs2 = _work(W, cur, nk, L, 0.0)
+    sol1 = _work(W, cur, nk, L, 0.0)
+    sol2 = _work(W, cur, nk, L, 0.0)
+    av = _work(W, cur, nnza, L, 0.0)
+    bv = _work(W, cur, m, L, 0.0)
+    pv = _work(W, cur, n, L, 0.0)
+    x = _work(W, cur, n, L, 0.0)
+    s = _work(W, cur, m, L, 1.0)
+    z = _work(W, cur, m, L, 1.0)
+    rx = _work(W, cur, n, L, 0.0)
+    rz = _work(W, cur, m, L, 0.0)
+    px = _work(W, cur, n, L, 0.0)
+    aty = _work(W, cur, n, L, 0.0)
+    w = _work(W, cur, m, L, 1.0)
+    eta = _work(W, cur, max(nsoc, 1), L, 1.0)
+    lam = _work(W, cur, m, L, 1.0)
+    dx = _work(W, cur, n, L, 0.0)
+    dz = _work(W, cur, m, L, 0.0)
+    ds = _work(W, cur, m, L, 0.0)
+    dsa = _work(W, cur, m, L, 0.0)
+    dza = _work(W, cur, m, L, 0.0)
+    t1 = _work(W, cur, m, L, 0.0)
+    t2 = _work(W, cur, m, L, 0.0)
+    t3 = _work(W, cur, m, L, 0.0)
+    tmp = _work(W, cur, 4, L, 0.0)
+    if cur[0] != W.shape[0]:  # (the block's size above must count every array)
+        raise AssertionError("kernel work block miscounted")
     # the lanes' scalars as rows of three blocks (36 allocations of L numbers each cost about 2 us of
     # every call, 5 % of a one-lane solve; the (dim, L) arrays above stay apart: as rows of one
     # block the 64-lane loops had to test them for overlap, 3 % slower)

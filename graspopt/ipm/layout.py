@@ -4,21 +4,23 @@ The compiled kernel (:mod:`.kernel`) and the numpy engine (:mod:`.numpy_engine`)
 three groups, built by the native adapter:
 
 * :class:`Structure` -- the per-structure arrays of :class:`~graspopt.ipm.symbolic.KKTPattern`
-  (shape and cone layout, KKT pattern, elimination order, LDL' pattern, where numbers go);
+  (shape and cone layout, KKT pattern, elimination order, LDL' pattern, where numbers go); the
+  compiled kernel takes them packed into four arrays (:class:`Packed`, :func:`pack`) and
+  unpacks them into a :class:`Structure` of views;
 * :class:`Batch` -- the numbers of ``B`` problems and their optional warm starts;
 * :class:`Output` -- the arrays the engines fill: iterates, status, iterations, info.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .symbolic import KKTPattern
 
-__all__ = ["Batch", "Output", "Structure", "new_output", "structure_of"]
+__all__ = ["Batch", "Output", "Packed", "Structure", "new_output", "pack", "structure_of"]
 
 F = NDArray[np.float64]
 I = NDArray[np.int64]  # noqa: E741
@@ -52,6 +54,41 @@ class Structure(NamedTuple):
     rp_ptr: U
     rp_i: U
     rp_pos: U
+
+
+class Packed(NamedTuple):
+    """The 19 arrays of a :class:`Structure` in four, as the compiled kernel's entry point takes them.
+
+    The entry unboxes each array it is given (about 65 ns apiece: a Python attribute lookup and
+    a memory-info record each), so 19 arrays cost about 1 us of every one-problem call; packed,
+    the kernel cuts them out again as views (:func:`graspopt.ipm.kernel.unpack`: no copies).
+    ``cut[2 k], cut[2 k + 1]`` are the bounds of field ``k`` (in :class:`Structure` order) in the
+    array of its dtype.
+    """
+
+    cut: I  #: (38,) start and stop of each field in its array
+    ints: I  #: the int64 fields, end to end
+    uints: U  #: the uint64 fields
+    floats: F  #: the float64 fields
+
+
+def pack(st: Structure) -> Packed:
+    """Return ``st`` packed (:class:`Packed`): each field copied into the array of its dtype."""
+    parts: dict[str, list[NDArray[np.generic]]] = {"i": [], "u": [], "f": []}
+    size = {"i": 0, "u": 0, "f": 0}
+    cut = []
+    for a in st:
+        kind = a.dtype.kind
+        if a.dtype not in (np.int64, np.uint64, np.float64) or a.ndim != 1:
+            raise TypeError(f"Structure field of dtype {a.dtype}, {a.ndim}-d: pack() takes 1-d int64/uint64/float64")
+        cut += [size[kind], size[kind] + a.size]
+        size[kind] += a.size
+        parts[kind].append(a)
+
+    def join(kind: str, dtype: type) -> NDArray[Any]:
+        return np.concatenate(parts[kind]).astype(dtype, copy=False) if parts[kind] else np.zeros(0, dtype)
+
+    return Packed(np.array(cut, np.int64), join("i", np.int64), join("u", np.uint64), join("f", np.float64))
 
 
 class Batch(NamedTuple):

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["DEFAULTS", "FASTMATH", "INVALID_DATA", "N_INFO", "N_SETTINGS", "SETTING_KEYS", "STATUS_NAMES"]
+__all__ = [
+    "DEFAULTS", "FASTMATH", "INNER", "INVALID_DATA", "N_INFO", "N_SETTINGS", "RETURNS", "SETTING_KEYS", "STATUS_NAMES",
+]  # fmt: skip
 
 #: LLVM fast-math flags: fused multiply-add only. With "reassoc" the 64-lane kernel
 #: gave other bits when compiled in the process than when loaded from numba's cache (a freshly
@@ -28,6 +30,9 @@ FASTMATH = {"contract"}
 #: and writing each one's object code to the cache as well cost about 2 s of every compile).
 #: The entry points (``_entry``) keep their wrappers, NRT and cache.
 INNER: dict[str, Any] = {"no_cpython_wrapper": True, "_nrt": False, "cache": False}
+#: numba options of the few inner functions that return arrays (views or allocations): as
+#: :data:`INNER`, but with NRT (a returned array carries a reference)
+RETURNS: dict[str, Any] = {"no_cpython_wrapper": True, "cache": False}
 
 #: status codes (names in :data:`STATUS_NAMES`)
 SOLVED, PINF, DINF, MAXIT, NUMERR, ASOLVED, APINF, ADINF, INSUFF = range(9)
