@@ -13,9 +13,9 @@ import math
 
 from numba import njit
 
-from .settings import FASTMATH, INNER
+from .settings import FASTMATH, HOT
 
-_jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
+_jit = njit(fastmath=FASTMATH, error_model="numpy", **HOT)  # (inlined into the kernel: see settings.HOT)
 
 
 # ----------------------------------------------------------------------------------------

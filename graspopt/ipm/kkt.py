@@ -8,15 +8,16 @@ from numba import njit
 
 from .cones import apply_h
 from .ldl import ldl_solve
-from .settings import FASTMATH, INNER
+from .settings import FASTMATH, HOT, INNER
 
 _jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
+_hot = njit(fastmath=FASTMATH, error_model="numpy", **HOT)  # every iteration: inlined (settings.HOT)
 
 # ----------------------------------------------------------------------------------------
 # KKT assembly, multiply and refined solve
 
 
-@_jit
+@_hot
 def fill_h(tag, Kx, n, cones, scaling, pos, reg):
     """Write -(H + reg) into the row block of the KKT values.
 
@@ -70,7 +71,7 @@ def kkt_mul(tag, v, out, kkt, tmp):
             outr[r, lane] += av[k, lane] * v[c, lane]
 
 
-@_jit
+@_hot
 def refined_solve(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
     """Solve the factorised KKT system, then :func:`refine` the lanes with ``need``."""
     nk, Lp, Li, Lx, Di, perm = pat

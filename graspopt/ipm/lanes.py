@@ -16,12 +16,12 @@ from numba import njit
 from .settings import (
     DINF,
     FASTMATH,
+    HOT,
     I_DCOST,
     I_GAP,
     I_PCOST,
     I_RDUAL,
     I_RPRIM,
-    INNER,
     MAXIT,
     PINF,
     S_FEAS,
@@ -44,7 +44,7 @@ from .settings import (
 
 __all__ = ["finish", "refill", "residuals"]
 
-_jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
+_jit = njit(fastmath=FASTMATH, error_model="numpy", **HOT)  # (inlined into the kernel: see settings.HOT)
 
 
 @_jit

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from numba import njit
 
-from .settings import FASTMATH, INNER
+from .settings import FASTMATH, HOT
 
-_jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
+_jit = njit(fastmath=FASTMATH, error_model="numpy", **HOT)  # (inlined into the kernel: see settings.HOT)
 
 
 # ----------------------------------------------------------------------------------------

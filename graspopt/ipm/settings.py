@@ -11,7 +11,8 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
-    "DEFAULTS", "FASTMATH", "INNER", "INVALID_DATA", "N_INFO", "N_SETTINGS", "RETURNS", "SETTING_KEYS", "STATUS_NAMES",
+    "DEFAULTS", "FASTMATH", "HOT", "INNER", "INVALID_DATA", "N_INFO", "N_SETTINGS", "RETURNS", "SETTING_KEYS",
+    "STATUS_NAMES",
 ]  # fmt: skip
 
 #: LLVM fast-math flags: fused multiply-add only. With "reassoc" the 64-lane kernel
@@ -30,6 +31,14 @@ FASTMATH = {"contract"}
 #: and writing each one's object code to the cache as well cost about 2 s of every compile).
 #: The entry points (``_entry``) keep their wrappers, NRT and cache.
 INNER: dict[str, Any] = {"no_cpython_wrapper": True, "_nrt": False, "cache": False}
+#: numba options of the inner functions of every iteration: as :data:`INNER`, and inlined by LLVM
+#: into the kernel (``forceinline``: LLVM's alwaysinline; numba still compiles and types each one
+#: once, so the compile time stays as it was). Each call passed every array as its pointer, shape
+#: and strides on the stack, about 50 words a call and some 20 calls an iteration; inlined, the
+#: compiler also keeps a lane's numbers in registers across what were calls. In-process A/B:
+#: one-lane kernel -16 %, 64 lanes -6 %. The rarely taken iterative refinement (kkt.refine,
+#: kkt_mul) stays a call.
+HOT: dict[str, Any] = dict(INNER, forceinline=True)
 #: numba options of the few inner functions that return arrays (views or allocations): as
 #: :data:`INNER`, but with NRT (a returned array carries a reference)
 RETURNS: dict[str, Any] = {"no_cpython_wrapper": True, "cache": False}
