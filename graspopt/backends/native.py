@@ -44,7 +44,6 @@ and refinement settings, ``warm_start_shift`` and ``engine`` (``"auto"``, ``"num
 from __future__ import annotations
 
 import logging
-import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -137,20 +136,18 @@ class NativeResult:
         return (self.status == 0) | (self.status == 5)
 
 
-def _output_one(n: int, m: int) -> tuple[Output, NDArray[np.float64]]:
+def _output_one(n: int, m: int) -> Output:
     """:func:`~graspopt.ipm.layout.new_output` of one problem in two allocations (not eight).
 
-    Returns the outputs and the view of ``[x | s | z | tau]`` (adjacent in one buffer). Every
-    view is C-contiguous, so the kernel sees the types :func:`new_output` gives.
+    Every view is C-contiguous, so the kernel sees the types :func:`new_output` gives.
     """
     f = np.zeros(n + 2 * m + 7)
     i = np.zeros(2, np.int64)
     a, b, c = n + m, n + 2 * m, n + 2 * m + 1
-    out = Output(
+    return Output(
         f[:n].reshape(1, n), f[n:a].reshape(1, m), f[a:b].reshape(1, m), f[b:c], f[c : c + 1],
         i[:1], i[1:], f[c + 1 :].reshape(1, 5),
     )  # fmt: skip
-    return out, f[:c]
 
 
 def _invalid_rows(B: int, n: int, m: int) -> tuple[NDArray[Any], ...]:
@@ -220,7 +217,7 @@ class NativeSolver(ReusableSolver):
         self._last_seconds = 0.0
         #: buffers of single solves: gathered numbers, their Batch, the gather, the outputs and
         #: the view of their ``[x | s | z | tau]``
-        self._one: tuple[NDArray[np.float64], Batch, OneGather, Output, NDArray[np.float64]] | None = None
+        self._one: tuple[NDArray[np.float64], Batch, OneGather, Output] | None = None
 
     @property
     def last(self) -> NativeResult | None:
@@ -416,9 +413,9 @@ class NativeSolver(ReusableSolver):
                 buf,
                 Batch(*views, np.zeros(1, np.bool_), np.zeros((1, n)), np.zeros((1, m)), np.zeros((1, m))),
                 OneGather(self.structure, compiled=True),
-                *_output_one(n, m),
+                _output_one(n, m),
             )
-        buf, batch, gather, out, head = one
+        buf, batch, gather, out = one
         if gather.fill(problem, buf):  # (else NaN / Inf or an overflow: the exact checks below)
             t1 = time.perf_counter()
             entry = _ENTRY.get("one")
@@ -431,8 +428,8 @@ class NativeSolver(ReusableSolver):
                     _ENTRY["one"] = found
             code = int(out.STATUS[0])
             tau = float(out.TAU[0])
-            # x, s, z and tau lie side by side in ``head``: one sum tests them all
-            if code <= 2 and (code != 0 or (tau > 0 and math.isfinite(head.sum()))):
+            # (the kernel never calls an answer with non-finite numbers solved: lanes.finish)
+            if code <= 2 and (code != 0 or tau > 0):
                 self._last_seconds = time.perf_counter() - t1
                 self._last_one = True
                 elapsed = time.perf_counter() - t0

@@ -14,6 +14,7 @@ import math
 from numba import njit
 
 from .settings import (
+    ASOLVED,
     DINF,
     FASTMATH,
     HOT,
@@ -23,6 +24,7 @@ from .settings import (
     I_RDUAL,
     I_RPRIM,
     MAXIT,
+    NUMERR,
     PINF,
     S_FEAS,
     S_GAP_ABS,
@@ -209,18 +211,24 @@ def finish(tag, st, settings, it, dat, res, nrm, ctl, out, normq):
                 found += 5 if level == 1 else 0
                 break
         if found >= 0 or final:
-            STATUS[bi] = found if found >= 0 else (pending[lane] if pending[lane] >= 0 else MAXIT)
+            code = found if found >= 0 else (pending[lane] if pending[lane] >= 0 else MAXIT)
             ITERS[bi] = iters[lane]
             INFO[bi, I_PCOST] = pcost
             INFO[bi, I_DCOST] = dcost
             INFO[bi, I_GAP] = gap_abs
             INFO[bi, I_RPRIM] = res_p
             INFO[bi, I_RDUAL] = res_d
+            clean = tl > 0.0 and math.isfinite(tl)
             for j in range(n):
                 X[bi, j] = x[j, lane]
+                clean = clean and math.isfinite(x[j, lane])
             for r in range(m):
                 S[bi, r] = s[r, lane]
                 Z[bi, r] = z[r, lane]
+                clean = clean and math.isfinite(s[r, lane]) and math.isfinite(z[r, lane])
+            # an answer with numbers that are not finite (an overflow inside the iteration) is never
+            # solved: the one-problem adapter relies on it (solve_arrays checks again)
+            STATUS[bi] = NUMERR if (code == SOLVED or code == ASOLVED) and not clean else code
             TAU[bi] = tl
             KAPPA[bi] = kl
             owner[lane] = -1

@@ -1,5 +1,6 @@
 """Numbers are checked where they enter; numerical trouble is a status or a typed error, never a result."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -50,6 +51,28 @@ def test_native_overflow_inside_the_iteration_is_not_solved():
     b[:, 0] = 1e308
     res = solver.solve_arrays(A, b, p)
     assert not res.solved().any()
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+@pytest.mark.parametrize("lanes", [1, 64])
+def test_native_kernel_never_calls_an_answer_with_non_finite_numbers_solved(lanes):
+    # the one-problem path takes the kernel's "Solved" as it is (lanes.finish checks every number)
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(2)
+    probs = [random_feasible(rng, 3, "point") for _ in range(6)]
+    solver = go.make_solver(probs[0], "native")
+    A, b, p = solver.arrays(probs)
+    b[:3, 0] = [1e308, 1e200, 1e154]  # finite numbers whose iteration overflows
+    A[3] *= 1e160
+    n, m = int(solver.pattern.dims[0]), int(solver.pattern.dims[1])
+    cold = (np.zeros(6, np.bool_), np.zeros((6, n)), np.zeros((6, m)), np.zeros((6, m)))
+    x, s, z, tau, _, status, _, _ = solver._run(solver._settings, A, b, p, *cold, lanes=lanes)
+    finite = np.isfinite(x).all(1) & np.isfinite(s).all(1) & np.isfinite(z).all(1) & np.isfinite(tau) & (tau > 0)
+    solved = np.isin(status, (0, 5))
+    assert not (solved & ~finite).any()
+    assert solved[4:].all() and not solved[:3].any()
+    q = dataclasses.replace(probs[0], f_ext=np.array([1e308, 0.0, 0.0]))
+    assert go.make_solver(q, "native").solve(q).status is not go.Status.OPTIMAL
 
 
 # --------------------------------------------------------------------------- reachability
