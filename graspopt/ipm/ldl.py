@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from numba import njit
 
-from .settings import FASTMATH, HOT
+from .settings import FASTMATH, INNER
 
-_jit = njit(fastmath=FASTMATH, error_model="numpy", **HOT)  # (inlined into the kernel: see settings.HOT)
+_jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)  # (calls, not inlined: see settings.HOT)
 
 
 # ----------------------------------------------------------------------------------------

@@ -32,12 +32,13 @@ FASTMATH = {"contract"}
 #: The entry points (``_entry``) keep their wrappers, NRT and cache.
 INNER: dict[str, Any] = {"no_cpython_wrapper": True, "_nrt": False, "cache": False}
 #: numba options of the inner functions of every iteration: as :data:`INNER`, and inlined by LLVM
-#: into the kernel (``forceinline``: LLVM's alwaysinline; numba still compiles and types each one
-#: once, so the compile time stays as it was). Each call passed every array as its pointer, shape
-#: and strides on the stack, about 50 words a call and some 20 calls an iteration; inlined, the
-#: compiler also keeps a lane's numbers in registers across what were calls. In-process A/B:
-#: one-lane kernel -16 %, 64 lanes -6 %. The rarely taken iterative refinement (kkt.refine,
-#: kkt_mul) stays a call.
+#: into the kernel (``forceinline``: LLVM's alwaysinline; numba still types each one once). Each
+#: call passed every array as its pointer, shape and strides on the stack, about 50 words a call
+#: and some 20 calls an iteration; inlined, the compiler also keeps a lane's numbers in registers
+#: across what were calls. In-process A/B: one-lane kernel -20 %, 64 lanes -4 %; the compile
+#: grows by about 1 s (one lane) and 3 s (64 lanes: LLVM optimises one larger function). The
+#: LDL' (:mod:`.ldl`: a few long loops, nothing gained inlined, +3 s more of compile with 64
+#: lanes) and the rarely taken iterative refinement (kkt.refine, kkt_mul) stay calls.
 HOT: dict[str, Any] = dict(INNER, forceinline=True)
 #: numba options of the few inner functions that return arrays (views or allocations): as
 #: :data:`INNER`, but with NRT (a returned array carries a reference)
