@@ -53,7 +53,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MissingExtraError, ParameterError
-from ..ipm.layout import Batch, Output, new_output
+from ..ipm.layout import Batch, Output, new_output, new_output_one
 from ..ipm.settings import DEFAULTS, INVALID_DATA, SETTING_KEYS, STATUS_NAMES
 from ..ipm.symbolic import KKTPattern, kkt_pattern
 from ..problem import GraspProblem, ObjectiveKind
@@ -136,20 +136,6 @@ class NativeResult:
         return (self.status == 0) | (self.status == 5)
 
 
-def _output_one(n: int, m: int) -> Output:
-    """:func:`~graspopt.ipm.layout.new_output` of one problem in two allocations (not eight).
-
-    Every view is C-contiguous, so the kernel sees the types :func:`new_output` gives.
-    """
-    f = np.zeros(n + 2 * m + 7)
-    i = np.zeros(2, np.int64)
-    a, b, c = n + m, n + 2 * m, n + 2 * m + 1
-    return Output(
-        f[:n].reshape(1, n), f[n:a].reshape(1, m), f[a:b].reshape(1, m), f[b:c], f[c : c + 1],
-        i[:1], i[1:], f[c + 1 :].reshape(1, 5),
-    )  # fmt: skip
-
-
 def _invalid_rows(B: int, n: int, m: int) -> tuple[NDArray[Any], ...]:
     """Engine outputs for ``B`` rows that were not solved (NaN answers, status ``InvalidData``)."""
     nan = np.nan
@@ -217,7 +203,7 @@ class NativeSolver(ReusableSolver):
         self._last_seconds = 0.0
         #: buffers of single solves: gathered numbers, their Batch, the gather, the outputs and
         #: the view of their ``[x | s | z | tau]``
-        self._one: tuple[NDArray[np.float64], Batch, OneGather, Output] | None = None
+        self._one: tuple[NDArray[np.float64], Batch, OneGather, Output, NDArray[np.float64], int, int] | None = None
 
     @property
     def last(self) -> NativeResult | None:
@@ -413,9 +399,11 @@ class NativeSolver(ReusableSolver):
                 buf,
                 Batch(*views, np.zeros(1, np.bool_), np.zeros((1, n)), np.zeros((1, m)), np.zeros((1, m))),
                 OneGather(self.structure, compiled=True),
-                _output_one(n, m),
+                *new_output_one(n, m),
+                n,
+                n + m,
             )
-        buf, batch, gather, out = one
+        buf, batch, gather, out, head, n, z0 = one
         if gather.fill(problem, buf):  # (else NaN / Inf or an overflow: the exact checks below)
             t1 = time.perf_counter()
             entry = _ENTRY.get("one")
@@ -433,6 +421,9 @@ class NativeSolver(ReusableSolver):
                 self._last_seconds = time.perf_counter() - t1
                 self._last_one = True
                 elapsed = time.perf_counter() - t0
+                if code == 0:  # solved: one division scales x, s and z (x, z: views of its result)
+                    r = head / tau
+                    return self._interpret(problem, code, r[:n], r[z0:], int(out.ITERS[0]), elapsed)
                 return self._answer(problem, code, tau, out.X[0], out.Z[0], int(out.ITERS[0]), elapsed)
         res = self.solve_arrays(batch.A_vals.copy(), batch.B_vals.copy(), batch.P_vals.copy())
         return self._solution(problem, res, 0, time.perf_counter() - t0)
@@ -455,16 +446,24 @@ class NativeSolver(ReusableSolver):
     ) -> Solution:
         """Interpret one answer: rows ``x``, ``z`` of the outputs (unscaled), ``elapsed`` [s]."""
         solved = code in (0, 5) and tau > 0
+        # x with the margin variable; a certificate candidate z is only a direction
+        return self._interpret(
+            problem, code, x / tau if solved else None, z / tau if solved else z.copy(), iterations, elapsed
+        )
+
+    def _interpret(
+        self,
+        problem: GraspProblem,
+        code: int,
+        x: NDArray[np.float64] | None,
+        z: NDArray[np.float64],
+        iterations: int,
+        elapsed: float,
+    ) -> Solution:
+        """:func:`interpret` an answer whose ``x`` (None: not solved) and ``z`` are scaled already."""
+        name, resolve = STATUS_NAMES[code], self._resolve
         return interpret(
-            self.name,
-            problem,
-            STATUS_NAMES[code],
-            x / tau if solved else None,  # with the margin variable
-            z / tau if solved else z.copy(),  # a certificate candidate is only a direction
-            elapsed=elapsed,
-            iterations=iterations,
-            resolve=self._resolve,
-            conic_pair=True,
+            self.name, problem, name, x, z, elapsed=elapsed, iterations=iterations, resolve=resolve, conic_pair=True
         )
 
     def solve_batch(self, problems: Sequence[GraspProblem], warm_start: NativeResult | None = None) -> list[Solution]:

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from .symbolic import KKTPattern
 
-__all__ = ["Batch", "Output", "Packed", "Structure", "new_output", "pack", "structure_of"]
+__all__ = ["Batch", "Output", "Packed", "Structure", "new_output", "new_output_one", "pack", "structure_of"]
 
 F = NDArray[np.float64]
 I = NDArray[np.int64]  # noqa: E741
@@ -135,3 +135,19 @@ def new_output(B: int, n: int, m: int) -> Output:
         np.zeros((B, n)), np.zeros((B, m)), np.zeros((B, m)), np.zeros(B), np.zeros(B),
         np.zeros(B, np.int64), np.zeros(B, np.int64), np.zeros((B, 5)),
     )  # fmt: skip
+
+
+def new_output_one(n: int, m: int) -> tuple[Output, F]:
+    """:func:`new_output` of one problem in two allocations (not eight; the one-problem path).
+
+    Returns the outputs and the view of ``[x | s | z]`` (adjacent in one buffer). Every view is
+    C-contiguous, so the kernel sees the types :func:`new_output` gives.
+    """
+    f = np.zeros(n + 2 * m + 7)
+    i = np.zeros(2, np.int64)
+    a, b, c = n + m, n + 2 * m, n + 2 * m + 1
+    out = Output(
+        f[:n].reshape(1, n), f[n:a].reshape(1, m), f[a:b].reshape(1, m), f[b:c], f[c : c + 1],
+        i[:1], i[1:], f[c + 1 :].reshape(1, 5),
+    )  # fmt: skip
+    return out, f[:b]
