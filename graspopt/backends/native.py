@@ -201,8 +201,8 @@ class NativeSolver(ReusableSolver):
         self._last: NativeResult | None = None
         self._last_one = False  # the latest answer is in the one-problem buffers (see `last`)
         self._last_seconds = 0.0
-        #: buffers of single solves: gathered numbers, their Batch, the gather, the outputs and
-        #: the view of their ``[x | s | z | tau]``
+        #: buffers of single solves: gathered numbers, their Batch, the gather, the outputs, the
+        #: view of their ``[x | s | z]``, n and the index where z starts in it
         self._one: tuple[NDArray[np.float64], Batch, OneGather, Output, NDArray[np.float64], int, int] | None = None
 
     @property

@@ -40,7 +40,6 @@ from .lanes import finish, refill, residuals
 from .ldl import ldl_back2, ldl_factor
 from .settings import (
     FASTMATH,
-    INNER,
     INSUFF,
     NUMERR,
     RETURNS,
@@ -55,7 +54,6 @@ from .settings import (
     S_STEP_FRAC,
 )
 
-_jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
 _entry = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 _returns = njit(fastmath=FASTMATH, error_model="numpy", **RETURNS)
 
