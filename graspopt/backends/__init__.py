@@ -96,7 +96,7 @@ def _auto(batch: int, options: dict[str, Any]) -> BackendInfo:
     backend is ranked below Clarabel when numba is missing (its numpy engine is slower than
     Clarabel), and single problems or small batches go to Clarabel until the native kernel
     they need is compiled and in numba's cache (:func:`.native.kernel_ready`; compiling takes
-    about 15 s once per machine). A batch of at least ``native.SMALL_BATCH`` problems goes to
+    15-25 s once per machine). A batch of at least ``native.SMALL_BATCH`` problems goes to
     the native backend and compiles it (saying so in one log line). With backend options the
     registry order holds (the options belong to the first installed backend).
     """

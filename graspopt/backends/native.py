@@ -84,7 +84,7 @@ _RANGES: dict[str, tuple[float, float]] = {
     "max_iter": (1, 10_000),
     "max_step_fraction": (0.5, 1.0),
     "iterative_refinement_max_iter": (0, 100),
-    "lanes": (1, 256),  # each distinct value compiles the kernel once more (about 15 s, cached)
+    "lanes": (1, 256),  # each distinct value compiles the kernel once more (15-25 s, cached)
 }
 
 
@@ -360,7 +360,7 @@ class NativeSolver(ReusableSolver):
 
         if lanes not in _READY and not kernel_ready(lanes):
             _log.warning(
-                "graspopt: compiling the native solver once for this machine (%d-lane kernel, about 15 s; "
+                "graspopt: compiling the native solver once for this machine (%d-lane kernel, 15-25 s; "
                 "cached for later runs)",
                 lanes,
             )
