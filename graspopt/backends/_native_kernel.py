@@ -47,8 +47,8 @@ def kernel_ready(lanes: int) -> bool:
 
 #: compiled entry point of the one-lane kernel for the arguments of NativeSolver._solve_one, whose
 #: types are the same for every structure and solver (C-contiguous writeable float64/int64/bool
-#: arrays the adapter builds itself): numba's type dispatch of a NamedTuple of 19 arrays costs
-#: about 5 us of a 60 us solve
+#: arrays the adapter builds itself): numba's type dispatch of the arguments (the packed
+#: structure, the Batch and the Output: 19 arrays) cost about 5 us of a 60 us solve
 _ENTRY: dict[str, Callable[..., None]] = {}
 
 

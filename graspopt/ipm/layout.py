@@ -85,8 +85,8 @@ def pack(st: Structure) -> Packed:
         size[kind] += a.size
         parts[kind].append(a)
 
-    def join(kind: str, dtype: type) -> NDArray[Any]:
-        return np.concatenate(parts[kind]).astype(dtype, copy=False) if parts[kind] else np.zeros(0, dtype)
+    def join(kind: str, dtype: type) -> NDArray[Any]:  # (every part has the dtype already: checked above)
+        return np.concatenate(parts[kind]) if parts[kind] else np.zeros(0, dtype)
 
     return Packed(np.array(cut, np.int64), join("i", np.int64), join("u", np.uint64), join("f", np.float64))
 
