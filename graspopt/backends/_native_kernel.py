@@ -12,11 +12,15 @@ from collections.abc import Callable
 from functools import lru_cache
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from ..ipm.cache import in_numba_cache
-from ..ipm.layout import Packed, pack, structure_of
-from ..ipm.symbolic import kkt_pattern
+from ..ipm.layout import Batch, Output, Packed, Work, new_output_one, new_work_one, pack, structure_of
+from ..ipm.symbolic import KKTPattern, kkt_pattern
 from ..problem import Structure as ProblemStructure
 from . import _found
+from ._gather_one import OneGather
 
 __all__ = ["kernel_ready"]
 
@@ -48,15 +52,15 @@ def kernel_ready(lanes: int) -> bool:
 #: compiled entry point of the one-lane kernel for the arguments of NativeSolver._solve_one, whose
 #: types are the same for every structure and solver (C-contiguous writeable float64/int64/bool
 #: arrays the adapter builds itself): numba's type dispatch of the arguments (the packed
-#: structure, the Batch and the Output: 19 arrays) cost about 5 us of a 60 us solve
+#: structure, the Batch, the Output and the Work: 23 arrays) cost about 5 us of a 60 us solve
 _ENTRY: dict[str, Callable[..., None]] = {}
 
 
 def _entry_point(*args: Any) -> Callable[..., None] | None:
-    """Return the compiled entry point of ``kernel.solve_batch`` for the types of ``args`` (None: not compiled)."""
+    """Return the compiled entry point of ``kernel.solve_one`` for the types of ``args`` (None: not compiled)."""
     from ..ipm import kernel as kern
 
-    ov = kern.solve_batch.overloads.get(tuple(kern.solve_batch.typeof_pyval(a) for a in args))
+    ov = kern.solve_one.overloads.get(tuple(kern.solve_one.typeof_pyval(a) for a in args))
     return getattr(ov, "entry_point", None)
 
 
@@ -71,4 +75,21 @@ def _cached_entry(lanes: int) -> bool:
         return False
     from ..ipm import kernel as kern
 
+    if lanes == 1:
+        return in_numba_cache(kern.solve_one)
     return in_numba_cache(kern.solve_batch, lambda sig: getattr(sig[0], "count", None) == lanes)
+
+
+#: buffers of a solver's single solves: the gathered numbers ``[A values | b | P diagonal]``, their
+#: Batch (views), the gather, the outputs, the view of their ``[x | s | z]``, the one-lane kernel's
+#: workspace, n and the index where z starts in ``[x | s | z]``
+OneBuffers = tuple[NDArray[np.float64], Batch, OneGather, Output, NDArray[np.float64], Work, int, int]
+
+
+def one_buffers(pattern: KKTPattern, packed: Packed, gather: OneGather) -> OneBuffers:
+    """Return the buffers of single solves of a structure (``pattern``, kernel arrays ``packed``)."""
+    nnz, m, n = pattern.pos_a.size, int(pattern.dims[1]), int(pattern.dims[0])
+    buf = np.zeros(nnz + m + n)
+    views = (buf[:nnz].reshape(1, nnz), buf[nnz : nnz + m].reshape(1, m), buf[nnz + m :].reshape(1, n))
+    batch = Batch(*views, np.zeros(1, np.bool_), np.zeros((1, n)), np.zeros((1, m)), np.zeros((1, m)))
+    return (buf, batch, gather, *new_output_one(n, m), new_work_one(packed), n, n + m)

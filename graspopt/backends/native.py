@@ -53,7 +53,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MissingExtraError, ParameterError
-from ..ipm.layout import Batch, Output, new_output, new_output_one
+from ..ipm.layout import Batch, Output, Work, new_output, new_work_one
 from ..ipm.settings import DEFAULTS, INVALID_DATA, SETTING_KEYS, STATUS_NAMES
 from ..ipm.symbolic import KKTPattern, kkt_pattern
 from ..problem import GraspProblem, ObjectiveKind
@@ -63,7 +63,7 @@ from ._base import ReusableSolver, check_options
 from ._conic import assemble, batch_values
 from ._gather_one import OneGather
 from ._interpret import interpret
-from ._native_kernel import _ENTRY, _READY, _entry_point, _kernel_structure, kernel_ready
+from ._native_kernel import _ENTRY, _READY, OneBuffers, _entry_point, _kernel_structure, kernel_ready, one_buffers
 
 __all__ = ["DEFAULTS", "NativeResult", "NativeSolver", "STATUS_NAMES"]
 
@@ -201,9 +201,7 @@ class NativeSolver(ReusableSolver):
         self._last: NativeResult | None = None
         self._last_one = False  # the latest answer is in the one-problem buffers (see `last`)
         self._last_seconds = 0.0
-        #: buffers of single solves: gathered numbers, their Batch, the gather, the outputs, the
-        #: view of their ``[x | s | z]``, n and the index where z starts in it
-        self._one: tuple[NDArray[np.float64], Batch, OneGather, Output, NDArray[np.float64], int, int] | None = None
+        self._one: OneBuffers | None = None  # buffers of single solves (made by the first)
 
     @property
     def last(self) -> NativeResult | None:
@@ -354,8 +352,13 @@ class NativeSolver(ReusableSolver):
         for arr, new in zip(out, again, strict=True):
             arr[rows[better]] = new[better]
 
-    def _kernel(self, lanes: int, batch: Batch, settings: NDArray[np.float64], out: Output) -> None:
-        """Run the compiled kernel of ``lanes`` lanes (saying so when it has to be compiled first)."""
+    def _kernel(
+        self, lanes: int, batch: Batch, settings: NDArray[np.float64], out: Output, work: Work | None = None
+    ) -> None:
+        """Run the compiled kernel of ``lanes`` lanes (saying so when it has to be compiled first).
+
+        One lane runs in the workspace ``work`` (default: a new one), the others allocate their own.
+        """
         from ..ipm import kernel as kern
 
         if lanes not in _READY and not kernel_ready(lanes):
@@ -364,7 +367,11 @@ class NativeSolver(ReusableSolver):
                 "cached for later runs)",
                 lanes,
             )
-        kern.solve_batch((0,) * lanes, self._structure, batch, settings, out)
+        if lanes == 1:
+            work = new_work_one(self._structure) if work is None else work
+            kern.solve_one(self._structure, batch, settings, out, work)
+        else:
+            kern.solve_batch((0,) * lanes, self._structure, batch, settings, out)
         _READY.add(lanes)
 
     # ------------------------------------------------------------------ problems in, solutions out
@@ -392,26 +399,16 @@ class NativeSolver(ReusableSolver):
         """
         one = self._one
         if one is None:
-            nnz, m, n = self.pattern.pos_a.size, int(self.pattern.dims[1]), int(self.pattern.dims[0])
-            buf = np.zeros(nnz + m + n)
-            views = (buf[:nnz].reshape(1, nnz), buf[nnz : nnz + m].reshape(1, m), buf[nnz + m :].reshape(1, n))
-            one = self._one = (
-                buf,
-                Batch(*views, np.zeros(1, np.bool_), np.zeros((1, n)), np.zeros((1, m)), np.zeros((1, m))),
-                OneGather(self.structure, compiled=True),
-                *new_output_one(n, m),
-                n,
-                n + m,
-            )
-        buf, batch, gather, out, head, n, z0 = one
+            one = self._one = one_buffers(self.pattern, self._structure, OneGather(self.structure, compiled=True))
+        buf, batch, gather, out, head, work, n, z0 = one
         if gather.fill(problem, buf):  # (else NaN / Inf or an overflow: the exact checks below)
             t1 = time.perf_counter()
             entry = _ENTRY.get("one")
             if entry is not None:  # the compiled entry point: no type dispatch (all arrays are ours)
-                entry((0,), self._structure, batch, self._settings, out)
+                entry(self._structure, batch, self._settings, out, work)
             else:
-                self._kernel(1, batch, self._settings, out)
-                found = _entry_point((0,), self._structure, batch, self._settings, out)
+                self._kernel(1, batch, self._settings, out, work)
+                found = _entry_point(self._structure, batch, self._settings, out, work)
                 if found is not None:
                     _ENTRY["one"] = found
             code = int(out.STATUS[0])

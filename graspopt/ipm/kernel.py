@@ -14,10 +14,13 @@ lanes and the arithmetic vectorises (SIMD). ``L`` is the length of the tuple ``t
 function takes first: a tuple's length is part of its numba type, so each lane count is
 compiled separately with constant trip counts (``L = 1`` runs 1.6x faster than a run-time 1).
 A lane that has converged is frozen (its iterate no longer changes) while the others go on;
-lanes never mix, so a lane's numerical trouble cannot spoil another's answer. Work arrays
-are allocated once per batch. The entry point :func:`solve_batch` takes the named groups of
-:mod:`.layout` (:class:`~.layout.Packed`, the :class:`~.layout.Structure` in four arrays;
-:class:`~.layout.Batch`; :class:`~.layout.Output`); inside, arrays travel in small tuples: the
+lanes never mix, so a lane's numerical trouble cannot spoil another's answer. Two entry
+points run the same iteration (``_iterate``, inlined into each): :func:`solve_batch` (``L``
+lanes, work arrays allocated once per batch) and :func:`solve_one` (one lane, in a workspace
+its caller keeps: no allocation, no reference counting; the one-problem path). Both take the
+named groups of :mod:`.layout` (:class:`~.layout.Packed`, the :class:`~.layout.Structure` in
+four arrays; :class:`~.layout.Batch`; :class:`~.layout.Output`; :func:`solve_one` also a
+:class:`~.layout.Work`); inside, arrays travel in small tuples: the
 iterate ``it = (x, s, z, tau, kappa)``, the lanes' numbers ``dat = (A values, b, P diagonal)``,
 the residuals ``res`` and their norms ``nrm``, the lanes' bookkeeping ``ctl = (owner, pending
 status, iterations)``. Each phase of an iteration is its own compiled function (numba types a
@@ -39,10 +42,11 @@ from .kkt import fill_h, refine, refined_solve
 from .lanes import finish, refill, residuals
 from .ldl import ldl_back2, ldl_factor
 from .settings import (
+    BARE,
     FASTMATH,
+    INLINE,
     INSUFF,
     NUMERR,
-    RETURNS,
     S_DYN_DELTA,
     S_DYN_EPS,
     S_IR_ABS,
@@ -55,14 +59,15 @@ from .settings import (
 )
 
 _entry = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-_returns = njit(fastmath=FASTMATH, error_model="numpy", **RETURNS)
+_bare = njit(cache=True, fastmath=FASTMATH, error_model="numpy", **BARE)  # (allocates nothing: settings.BARE)
+_inline = njit(fastmath=FASTMATH, error_model="numpy", **INLINE)  # (numba's IR inliner: settings.INLINE)
 
 
 # ----------------------------------------------------------------------------------------
 # the solver
 
 
-@_returns
+@_inline
 def unpack(pk):
     """Return the :class:`~.layout.Structure` of views into the arrays of ``pk`` (:class:`~.layout.Packed`)."""
     c, i, u, f = pk.cut, pk.ints, pk.uints, pk.floats
@@ -74,32 +79,81 @@ def unpack(pk):
     )  # fmt: skip
 
 
-@_returns
-def _work(W, cur, rows, L, fill):
-    """Return a ``(rows, L)`` work array, every entry ``fill``.
+_work_sizes = _inline(layout.work_sizes)
 
-    One lane: the next ``rows`` rows of the block ``W`` (``cur[0]``, the first free row, moves on);
-    else an allocation of its own.
-    """
-    if L == 1:
-        a = cur[0]
-        cur[0] = a + rows
-        v = W[a : a + rows]
-        if fill != 0.0:
-            v[:] = fill
-        return v
-    if fill != 0.0:
-        return np.full((rows, L), fill)
-    return np.zeros((rows, L))
+
+@_inline
+def _sizes(st):
+    """:func:`~.layout.work_sizes` of the structure ``st``."""
+    return _work_sizes(st.dims[0], st.dims[1], st.Ki.size, st.Li.size, st.a_rows.size, st.soc_start.size)
 
 
 @_entry
 def solve_batch(tag, packed, batch, settings, out):
     """Solve ``batch`` (:class:`~.layout.Batch`) of the structure ``packed`` (:class:`~.layout.Packed`) into ``out``.
 
-    ``L = len(tag)`` lanes.
+    ``L = len(tag)`` lanes, work arrays allocated here (each its own: as views of one block the
+    vectorised lane loops would test them for overlap, 2-3 % slower). One lane: :func:`solve_one`.
     """
     st = unpack(packed)
+    r = _sizes(st)
+    L = len(tag)
+    wk = (
+        np.zeros((r[0], L)), np.zeros((r[1], L)), np.zeros((r[2], L)), np.zeros((r[3], L)), np.zeros((r[4], L)),
+        np.zeros((r[5], L)), np.zeros((r[6], L)), np.zeros((r[7], L)), np.zeros((r[8], L)), np.zeros((r[9], L)),
+        np.zeros((r[10], L)), np.zeros((r[11], L)), np.zeros((r[12], L)), np.zeros((r[13], L)),
+        np.zeros((r[14], L)), np.zeros((r[15], L)), np.zeros((r[16], L)), np.zeros((r[17], L)),
+        np.zeros((r[18], L)), np.zeros((r[19], L)), np.zeros((r[20], L)), np.zeros((r[21], L)),
+        np.zeros((r[22], L)), np.zeros((r[23], L)), np.zeros((r[24], L)), np.zeros((r[25], L)),
+        np.zeros((r[26], L)), np.zeros((r[27], L)), np.zeros((r[28], L)), np.zeros((r[29], L)),
+        np.zeros((r[30], L)), np.zeros((r[31], L)), np.zeros((r[32], L)), np.zeros((r[33], L)),
+    )  # fmt: skip
+    # the lanes' scalars as rows of one block (36 allocations of L numbers each cost about 2 us)
+    bl = np.zeros((r[34], L))
+    _iterate(tag, st, batch, settings, out, wk, bl, np.zeros((3, L), np.bool_), np.zeros((3, L), np.int64))
+
+
+@_bare
+def solve_one(packed, batch, settings, out, work):
+    """:func:`solve_batch` with one lane, in the caller's workspace ``work`` (:class:`~.layout.Work`).
+
+    No allocation and no reference counting (numba's NRT is off: each array view cost two
+    atomic operations, about 400 a call, and each argument array a memory-info record): the
+    work arrays are views of ``work.floats``, cut where ``work.cut`` says after checking its
+    sizes against the structure's. The workspace is zeroed first: a solve keeps nothing.
+    """
+    st = unpack(packed)
+    r = _sizes(st)
+    c, W = work.cut, work.floats
+    if c.size != len(r) + 1 or c[0] != 0 or c[len(r)] != W.shape[0] or W.shape[1] != 1:
+        raise ValueError("one-lane workspace of another structure")
+    for k in range(len(r)):
+        if c[k + 1] - c[k] != r[k]:
+            raise ValueError("one-lane workspace of another structure")
+    if work.flags.shape != (3, 1) or work.ints.shape != (3, 1):
+        raise ValueError("one-lane workspace flags / ints of another shape")
+    W[:] = 0.0
+    work.flags[:] = False
+    work.ints[:] = 0
+    wk = (
+        W[c[0] : c[1]], W[c[1] : c[2]], W[c[2] : c[3]], W[c[3] : c[4]], W[c[4] : c[5]], W[c[5] : c[6]],
+        W[c[6] : c[7]], W[c[7] : c[8]], W[c[8] : c[9]], W[c[9] : c[10]], W[c[10] : c[11]], W[c[11] : c[12]],
+        W[c[12] : c[13]], W[c[13] : c[14]], W[c[14] : c[15]], W[c[15] : c[16]], W[c[16] : c[17]],
+        W[c[17] : c[18]], W[c[18] : c[19]], W[c[19] : c[20]], W[c[20] : c[21]], W[c[21] : c[22]],
+        W[c[22] : c[23]], W[c[23] : c[24]], W[c[24] : c[25]], W[c[25] : c[26]], W[c[26] : c[27]],
+        W[c[27] : c[28]], W[c[28] : c[29]], W[c[29] : c[30]], W[c[30] : c[31]], W[c[31] : c[32]],
+        W[c[32] : c[33]], W[c[33] : c[34]],
+    )  # fmt: skip
+    _iterate((0,), st, batch, settings, out, wk, W[c[34] : c[35]], work.flags, work.ints)
+
+
+@_inline
+def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
+    """Run the interior-point iteration of :func:`solve_batch` and :func:`solve_one` (inlined into both).
+
+    ``wk``: the 34 zeroed ``(dim, L)`` work arrays (:func:`~.layout.work_sizes` order), ``bl`` the
+    zeroed ``(29, L)`` rows of the lanes' scalars, ``bb`` ``(3, L)`` flags, ``bi`` ``(3, L)`` counters.
+    """
     dims, soc_start, soc_dim, a_rows, a_cols, q = st.dims, st.soc_start, st.soc_dim, st.a_rows, st.a_cols, st.q
     Kp, Ki, perm, sign = st.Kp, st.Ki, st.perm, st.sign
     pos_diag, pos_soc, pos_soc_ptr = st.pos_diag, st.pos_soc, st.pos_soc_ptr
@@ -107,54 +161,15 @@ def solve_batch(tag, packed, batch, settings, out):
     n, m, nz, nn = dims[0], dims[1], dims[2], dims[3]
     nk = n + m
     nsoc = soc_start.size
-    nnza = a_rows.size
     L = len(tag)  # lanes: a tuple's length is a compile-time constant
-    # ---- work arrays (dim, L), allocated once; with one lane as views of one block (two allocations
-    # instead of 34, about 1 us of a 40 us solve; with lanes each its own: as views of one block the
-    # vectorised loops test them for overlap, 2-3 % slower)
-    nw = Ki.size + max(Li.size, 1) + 10 * nk + nnza + 6 * n + 13 * m + max(nsoc, 1) + 4
-    W = np.zeros((nw if L == 1 else 0, L))
-    cur = np.zeros(1, np.int64)
-    Kx = _work(W, cur, Ki.size, L, 0.0)
-    Lx = _work(W, cur, max(Li.size, 1), L, 0.0)  # Li.size = Lp[nk] (unsigned: no mixing with 1)
-    Di = _work(W, cur, nk, L, 0.0)  # inverse pivots of the LDL'
-    Y = _work(W, cur, nk, L, 0.0)
-    wv = _work(W, cur, nk, L, 0.0)
-    res = _work(W, cur, nk, L, 0.0)
-    corr = _work(W, cur, nk, L, 0.0)
-    kv = _work(W, cur, nk, L, 0.0)
-    rhs = _work(W, cur, nk, L, 0.0)
-    rhs2 = _work(W, cur, nk, L, 0.0)
-    sol1 = _work(W, cur, nk, L, 0.0)
-    sol2 = _work(W, cur, nk, L, 0.0)
-    av = _work(W, cur, nnza, L, 0.0)
-    bv = _work(W, cur, m, L, 0.0)
-    pv = _work(W, cur, n, L, 0.0)
-    x = _work(W, cur, n, L, 0.0)
-    s = _work(W, cur, m, L, 1.0)
-    z = _work(W, cur, m, L, 1.0)
-    rx = _work(W, cur, n, L, 0.0)
-    rz = _work(W, cur, m, L, 0.0)
-    px = _work(W, cur, n, L, 0.0)
-    aty = _work(W, cur, n, L, 0.0)
-    w = _work(W, cur, m, L, 1.0)
-    eta = _work(W, cur, max(nsoc, 1), L, 1.0)
-    lam = _work(W, cur, m, L, 1.0)
-    dx = _work(W, cur, n, L, 0.0)
-    dz = _work(W, cur, m, L, 0.0)
-    ds = _work(W, cur, m, L, 0.0)
-    dsa = _work(W, cur, m, L, 0.0)
-    dza = _work(W, cur, m, L, 0.0)
-    t1 = _work(W, cur, m, L, 0.0)
-    t2 = _work(W, cur, m, L, 0.0)
-    t3 = _work(W, cur, m, L, 0.0)
-    tmp = _work(W, cur, 4, L, 0.0)
-    if cur[0] != W.shape[0]:  # (the block's size above must count every array)
-        raise AssertionError("kernel work block miscounted")
-    # the lanes' scalars as rows of three blocks (36 allocations of L numbers each cost about 2 us of
-    # every call, 5 % of a one-lane solve; the (dim, L) arrays above stay apart: as rows of one
-    # block the 64-lane loops had to test them for overlap, 3 % slower)
-    bl = np.zeros((29, L))  # one number per lane
+    Kx, Lx, Di, Y, wv, res, corr, kv, rhs, rhs2, sol1, sol2, av, bv, pv, x, s, z, rx, rz, px, aty, w = wk[:23]
+    eta, lam, dx, dz, ds, dsa, dza, t1, t2, t3, tmp = wk[23:]
+    # Di: the inverse pivots of the LDL'; x = 0, s = z = e at the start (see below), w = eta = lam = e
+    s[:] = 1.0
+    z[:] = 1.0
+    w[:] = 1.0
+    eta[:] = 1.0
+    lam[:] = 1.0
     dwork, yi, nres, prev, tolv, tau, kappa, rtau, xpx, den, mu = (
         bl[0], bl[1], bl[2], bl[3], bl[4], bl[5], bl[6], bl[7], bl[8], bl[9], bl[10],
     )  # fmt: skip
@@ -164,9 +179,7 @@ def solve_batch(tag, packed, batch, settings, out):
     normx, nrx, npx, naty, normz, norms, nrz, nas, sh = (
         bl[20], bl[21], bl[22], bl[23], bl[24], bl[25], bl[26], bl[27], bl[28],
     )  # fmt: skip
-    bb = np.zeros((3, L), np.bool_)
     ok, dyn, need = bb[0], bb[1], bb[2]
-    bi = np.zeros((3, L), np.int64)
     pending, iters, owner = bi[0], bi[1], bi[2]
     for lane in range(L):
         tau[lane] = 1.0
@@ -356,4 +369,5 @@ def solve_batch(tag, packed, batch, settings, out):
 
 
 # the cached solve_batch holds the code of every module above: key its cache on all of them
-key_on_sources(solve_batch, [sys.modules[__name__], cones, kkt, lanes, layout, ldl, settings])
+for _entry_point in (solve_batch, solve_one):
+    key_on_sources(_entry_point, [sys.modules[__name__], cones, kkt, lanes, layout, ldl, settings])

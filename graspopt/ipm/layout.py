@@ -20,7 +20,10 @@ from numpy.typing import NDArray
 
 from .symbolic import KKTPattern
 
-__all__ = ["Batch", "Output", "Packed", "Structure", "new_output", "new_output_one", "pack", "structure_of"]
+__all__ = [
+    "Batch", "Output", "Packed", "Structure", "Work", "new_output", "new_output_one", "new_work_one", "pack",
+    "structure_of", "work_sizes",
+]  # fmt: skip
 
 F = NDArray[np.float64]
 I = NDArray[np.int64]  # noqa: E741
@@ -151,3 +154,45 @@ def new_output_one(n: int, m: int) -> tuple[Output, F]:
         i[:1], i[1:], f[c + 1 :].reshape(1, 5),
     )  # fmt: skip
     return out, f[:b]
+
+
+#: rows of the kernel's per-lane scalars (one number per lane each: tau, kappa, step sizes, norms, ...)
+N_SCALARS = 29
+
+
+def work_sizes(n: int, m: int, n_ki: int, n_li: int, n_a: int, n_soc: int) -> tuple[int, ...]:
+    """Rows of the kernel's 34 work arrays, in the kernel's order, then of its per-lane scalars.
+
+    ``n`` unknowns, ``m`` rows, ``n_ki`` entries of the KKT pattern, ``n_li`` of L, ``n_a`` of A,
+    ``n_soc`` second-order cones. Plain arithmetic: the compiled kernel runs this same function
+    (so the one-lane workspace a caller allocates from it is the one the kernel cuts up).
+    """
+    nk = n + m
+    return (
+        n_ki, max(n_li, 1), nk, nk, nk, nk, nk, nk, nk, nk, nk, nk, n_a, m, n, n, m, m, n, m, n, n, m,
+        max(n_soc, 1), m, n, m, m, m, m, m, m, m, 4, N_SCALARS,
+    )  # fmt: skip
+
+
+class Work(NamedTuple):
+    """Workspace of the one-lane kernel, allocated by its caller and kept (:func:`new_work_one`).
+
+    The one-lane entry point allocates nothing and runs without numba's reference counting;
+    it zeroes the workspace at every call (a solve starts from nothing it kept).
+    """
+
+    cut: I  #: (36,) bounds of each work array's rows in ``floats`` (:func:`work_sizes` order)
+    floats: F  #: (rows, 1) the work arrays and the scalars' rows, end to end
+    flags: NDArray[np.bool_]  #: (3, 1)
+    ints: I  #: (3, 1)
+
+
+def new_work_one(pk: Packed) -> Work:
+    """Return a zeroed one-lane :class:`Work` for the structure packed in ``pk``."""
+    c = pk.cut
+    size = [int(c[2 * k + 1] - c[2 * k]) for k in range(len(Structure._fields))]
+    field = Structure._fields.index
+    n, m = (int(v) for v in pk.ints[c[0] : c[0] + 2])  # dims = (n, m, nz, nn), the first int field
+    rows = work_sizes(n, m, size[field("Ki")], size[field("Li")], size[field("a_rows")], size[field("soc_start")])
+    cut = np.concatenate([[0], np.cumsum(rows)]).astype(np.int64)
+    return Work(cut, np.zeros((int(cut[-1]), 1)), np.zeros((3, 1), np.bool_), np.zeros((3, 1), np.int64))

@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
-    "DEFAULTS", "FASTMATH", "HOT", "INNER", "INVALID_DATA", "N_INFO", "N_SETTINGS", "RETURNS", "SETTING_KEYS",
+    "BARE", "DEFAULTS", "FASTMATH", "HOT", "INLINE", "INNER", "INVALID_DATA", "N_INFO", "N_SETTINGS", "SETTING_KEYS",
     "STATUS_NAMES",
 ]  # fmt: skip
 
@@ -40,9 +40,18 @@ INNER: dict[str, Any] = {"no_cpython_wrapper": True, "_nrt": False, "cache": Fal
 #: LDL' (:mod:`.ldl`: a few long loops, nothing gained inlined, +3 s more of compile with 64
 #: lanes) and the rarely taken iterative refinement (kkt.refine, kkt_mul) stay calls.
 HOT: dict[str, Any] = dict(INNER, forceinline=True)
-#: numba options of the few inner functions that return arrays (views or allocations): as
-#: :data:`INNER`, but with NRT (a returned array carries a reference)
-RETURNS: dict[str, Any] = {"no_cpython_wrapper": True, "cache": False}
+#: numba options of the one-lane entry point (:func:`~.kernel.solve_one`): no NRT reference
+#: counting. It allocates nothing (its caller's workspace holds every work array), so each view
+#: it cuts costs no atomic increment and decrement, and each argument array no memory-info
+#: record: in-process A/B against the allocating entry, 31 rounds: 0.85 per one-problem call,
+#: the same bits.
+BARE: dict[str, Any] = {"_nrt": False}
+#: numba options of the small helpers that return views (:func:`~.kernel.unpack`) and of the
+#: iteration itself (``kernel._iterate``, one call site per entry point): inlined by numba's own
+#: IR inliner, i.e. typed inside each caller. A function without NRT may not return a view it
+#: made (and the one-lane entry has no NRT); LLVM's inlining (:data:`HOT`) would also compile
+#: the iteration once more on its own (about +5 s of every compile).
+INLINE: dict[str, Any] = {"inline": "always", "no_cpython_wrapper": True}
 
 #: status codes (names in :data:`STATUS_NAMES`)
 SOLVED, PINF, DINF, MAXIT, NUMERR, ASOLVED, APINF, ADINF, INSUFF = range(9)

@@ -31,7 +31,9 @@ def test_entry_points_are_keyed_on_every_module_they_import():
 
     from graspopt.ipm import cache, derivative, kernel
 
-    for mod, disp in ((kernel, kernel.solve_batch), (derivative, derivative.force_derivatives)):
+    for mod, disp in (
+        (kernel, kernel.solve_batch), (kernel, kernel.solve_one), (derivative, derivative.force_derivatives),
+    ):  # fmt: skip
         used = sorted(_relative_imports(Path(mod.__file__)) - {"cache"})
         src = Path(mod.__file__).read_text()
         listed = src[src.index("key_on_sources(") :]
