@@ -52,6 +52,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..array_checks import finite_rows
 from ..errors import MissingExtraError, ParameterError
 from ..ipm.layout import Batch, Output, Work, new_output, new_work_one
 from ..ipm.settings import DEFAULTS, INVALID_DATA, SETTING_KEYS, STATUS_NAMES
@@ -267,7 +268,7 @@ class NativeSolver(ReusableSolver):
         t0 = time.perf_counter()
         # every row is checked at the boundary: a row with NaN or Inf numbers is not solved (its
         # own status, NaN answers) and does not reach the kernel, so it cannot touch other rows
-        good = np.isfinite(A_vals).all(1) & np.isfinite(b).all(1) & np.isfinite(p_diag).all(1)
+        good = finite_rows(A_vals, b, p_diag)
         if good.all():
             out = self._run(self._settings, A_vals, b, p_diag, warm, X0, S0, Z0)
         else:
@@ -304,9 +305,7 @@ class NativeSolver(ReusableSolver):
             self._merge(out, redo, again)
         x, s_, z, tau, kappa, status, iters, info = out
         # an answer with non-finite numbers (overflow inside the iteration) is never "solved"
-        broken = ((status == 0) | (status == 5)) & ~(
-            np.isfinite(x).all(1) & np.isfinite(s_).all(1) & np.isfinite(z).all(1) & np.isfinite(tau) & (tau > 0)
-        )
+        broken = ((status == 0) | (status == 5)) & ~(finite_rows(x, s_, z, tau[:, None]) & (tau > 0))
         status[broken] = STATUS_NAMES.index("NumericalError")
         res = NativeResult(x, s_, z, tau, kappa, status, iters, info, time.perf_counter() - t0)
         self._last, self._last_one = res, False
