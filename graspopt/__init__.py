@@ -16,6 +16,7 @@ Examples
 """
 
 from .backends import BACKENDS, available_backends, make_solver, solve, solve_many
+from .backends.precompile import Precompiled, precompile
 from .batch import BatchResult, GraspBatch
 from .contact import NORMAL_TOLERANCE, Contact, ContactModel, FreeContact, tangent_basis
 from .errors import (
@@ -65,6 +66,7 @@ __all__ = [
     "Objective",
     "ObjectiveKind",
     "ParameterError",
+    "Precompiled",
     "ProblemFileError",
     "Residuals",
     "ShapeError",
@@ -82,6 +84,7 @@ __all__ = [
     "load_problem",
     "loads_problem",
     "make_solver",
+    "precompile",
     "residuals",
     "save_problem",
     "singular_values",

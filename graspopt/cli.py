@@ -1,4 +1,4 @@
-"""Command line: ``graspopt solve``, ``graspopt backends`` and ``graspopt synthesize``.
+"""Command line: ``graspopt solve``, ``graspopt backends``, ``graspopt synthesize`` and ``graspopt compile``.
 
 ``graspopt solve FILE [--backend NAME] [--json]``; ``graspopt synthesize --object
 cylinder:d=0.075,h=0.1 --contacts 4 --load fz=-1,mz=0.002 --out grasp.json`` (the file is a
@@ -135,6 +135,8 @@ def _main(argv: Sequence[str] | None) -> int:
     ps.add_argument("--backend", default="auto", help=f"one of {[b.name for b in BACKENDS]} or auto")
     ps.add_argument("--json", action="store_true", help="print the result as JSON")
     sub.add_parser("backends", help="list the backends and whether they are installed")
+    pc = sub.add_parser("compile", help="compile the native kernel once for this machine (numba's cache keeps it)")
+    pc.add_argument("--lanes", default="1,64", help="comma list of lane counts (1: single problems; 64: batches)")
     sy = sub.add_parser("synthesize", help="place contacts on an object to maximise the friction margin")
     sy.add_argument(
         "--object",
@@ -160,6 +162,8 @@ def _main(argv: Sequence[str] | None) -> int:
     args = ap.parse_args(argv)
     if args.cmd == "synthesize":
         return _synthesize(args)
+    if args.cmd == "compile":
+        return _compile(args.lanes)
     if args.cmd == "backends":
         have = set(available_backends())
         for b in BACKENDS:
@@ -180,6 +184,32 @@ def _main(argv: Sequence[str] | None) -> int:
         print(sol.summary())
         print(f"wall time: {1e3 * wall:.1f} ms (set-up and solve; the solve alone {1e3 * sol.solve_time:.1f} ms)")
     return 0 if sol.ok else 1
+
+
+def _compile(spec: str) -> int:
+    """``graspopt compile --lanes 1,64``: one line per kernel variant.
+
+    Exit 0 when every variant is in numba's cache, 1 when one could not be cached, 2 for bad input
+    or without numba.
+    """
+    from .backends.precompile import precompile
+
+    try:
+        lanes = [int(v) for v in spec.split(",")]
+    except ValueError:
+        print(f"error: --lanes = {spec!r}: expected a comma list of whole numbers in [1, 256]", file=sys.stderr)
+        return 2
+    code = 0
+    try:
+        for r in precompile(lanes):
+            how = "already in numba's cache, loaded" if r.was_cached else "compiled and cached for this machine"
+            if not r.in_cache:
+                how, code = "compiled, but numba could not write its cache (is NUMBA_CACHE_DIR writable?)", 1
+            print(f"{r.lanes}-lane native kernel: {how} ({r.seconds:.1f} s)", flush=True)
+    except GraspOptError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return code
 
 
 def _parse_load(spec: str) -> dict[str, list[float]]:

@@ -34,10 +34,18 @@ def test_first_solve_on_an_empty_cache_does_not_wait_for_numba(tmp_path):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     out, err = probe(env)
     assert out == ["False", "clarabel"] and "compiling" not in err  # no compile before the first answer
-    out, err = probe(env, "native")  # asked for explicitly: compiles once, says so in one line
-    assert out == ["False", "native"]
-    assert err.count("compiling the native solver once for this machine") == 1
-    out, err = probe(env)  # now cached: auto uses it
+    # `graspopt compile` compiles it once for the machine (saying so in one log line), then finds it cached
+    cmd = [sys.executable, "-m", "graspopt", "compile", "--lanes", "1"]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("1-lane native kernel: compiled and cached for this machine")
+    assert r.stderr.count("compiling the native solver once for this machine") == 1
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 0 and r.stdout.startswith("1-lane native kernel: already in numba's cache"), r.stderr
+    assert "compiling" not in r.stderr
+    out, err = probe(env, "native")  # asked for explicitly: no compile left to do
+    assert out == ["True", "native"] and "compiling" not in err
+    out, err = probe(env)  # cached: auto uses it
     assert out == ["True", "native"] and "compiling" not in err
     # numba's codegen is fixed by the first decorated function; cpg then changes numba's config
     # (CPU features): the cached kernel is still this codegen's, and found as such
@@ -61,3 +69,33 @@ def test_auto_routing_rules(monkeypatch):
     assert _auto(100, {}).name == "clarabel"  # the numpy engine is slower than Clarabel
     sols = go.solve_many([go.GraspProblem([go.Contact([0.02, 0, 0], [-1, 0, 0])], f_ext=[0.1, 0, 0])] * 3)
     assert {s.backend for s in sols} == {"clarabel"}
+
+
+def test_compile_command_refuses_bad_input_in_one_line():
+    for lanes in ("0", "x", "1,300", "", "1,,64", "2.5"):
+        r = subprocess.run(
+            [sys.executable, "-m", "graspopt", "compile", "--lanes", lanes], capture_output=True, text=True, timeout=120
+        )
+        assert r.returncode == 2, (lanes, r.stdout, r.stderr)
+        assert r.stderr.count("\n") == 1 and r.stderr.startswith("error:") and "lanes" in r.stderr, r.stderr
+        assert "Traceback" not in r.stderr and r.stdout == ""
+
+
+def test_compile_command_says_when_numba_could_not_cache(monkeypatch, capsys):
+    pytest.importorskip("numba")
+    from graspopt import cli
+    from graspopt.backends import _native_kernel
+
+    monkeypatch.setattr(_native_kernel, "_cached_entry", lambda lanes: False)
+    assert cli.main(["compile", "--lanes", "1"]) == 1
+    out = capsys.readouterr().out
+    assert "numba could not write its cache" in out and out.startswith("1-lane native kernel")
+
+
+def test_precompile_checks_every_lane_count_first(monkeypatch):
+    from graspopt.backends import precompile as pc
+
+    monkeypatch.setattr(native, "NativeSolver", None)  # nothing may be built before the check fails
+    for bad in ([1, 0], [True], [1.0], [257]):
+        with pytest.raises(go.ParameterError, match="lanes"):
+            pc.precompile(bad)

@@ -1,0 +1,64 @@
+"""Compile the native kernel's variants ahead of use (``graspopt compile``): once per machine.
+
+A fresh install compiles each variant of the native kernel on its first use (15-25 s each,
+then kept in numba's cache); ``backend="auto"`` answers single problems with Clarabel until
+then. :func:`precompile` does it up front, e.g. in a container build or a cluster job's set-up,
+so that the first native solve of every later process loads the kernel from the cache.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import MissingExtraError, ParameterError
+
+__all__ = ["Precompiled", "precompile"]
+
+
+@dataclass(frozen=True)
+class Precompiled:
+    """One kernel variant made ready: ``lanes``, whether it was cached before and is now, ``seconds`` taken [s]."""
+
+    lanes: int
+    was_cached: bool
+    in_cache: bool  #: numba's cache index holds it now (False: the cache directory could not be written)
+    seconds: float
+
+
+def precompile(lanes: Sequence[int] = (1, 64)) -> list[Precompiled]:
+    """Compile (or load from numba's cache) the native kernel for each lane count in ``lanes``.
+
+    ``1`` is the variant single problems and batches under 8 use (with the compiled one-problem
+    gather), ``64`` the default batch variant (the ``lanes`` option picks another). Raises
+    :class:`~graspopt.MissingExtraError` without numba and :class:`~graspopt.ParameterError`
+    for a lane count outside 1-256, before compiling anything.
+    """
+    from ..contact import Contact
+    from ..problem import GraspProblem
+    from . import native
+    from ._native_kernel import _cached_entry
+
+    counts = list(lanes)
+    for v in counts:
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 256:
+            raise ParameterError("lanes", v, "whole numbers in [1, 256]")
+    if not native.numba_available():
+        raise MissingExtraError("numba", "fast", "compiling the native kernel")
+    x = np.array([1.0, 0.0, 0.0])
+    c = (Contact(0.025 * x, -x, mu=0.5), Contact(-0.025 * x, x, mu=0.5))
+    p = GraspProblem(c, f_ext=np.array([0.0, 0.0, -1.0]))
+    done = []
+    for v in dict.fromkeys(counts):  # (each once, in the order given)
+        cached = native.kernel_ready(v)
+        t0 = time.perf_counter()
+        solver = native.NativeSolver(p, engine="numba", lanes=v)
+        if v == 1:
+            solver.solve(p)  # the one-problem path: the one-lane kernel and the compiled gather
+        else:
+            solver.solve_arrays(*solver.arrays([p] * max(native.SMALL_BATCH, v)))
+        done.append(Precompiled(v, cached, _cached_entry(v), time.perf_counter() - t0))
+    return done
