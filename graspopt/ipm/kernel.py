@@ -368,6 +368,6 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
                 kappa[lane] += alpha[lane] * dkappa[lane]
 
 
-# the cached solve_batch holds the code of every module above: key its cache on all of them
+# each cached entry point holds the code of every module above: key its cache on all of them
 for _entry_point in (solve_batch, solve_one):
     key_on_sources(_entry_point, [sys.modules[__name__], cones, kkt, lanes, layout, ldl, settings])

@@ -1,10 +1,11 @@
 """Lane bookkeeping of the compiled kernel: residuals, termination and refilling of lanes.
 
-Each function works on all ``L = len(tag)`` lanes of :func:`graspopt.ipm.kernel.solve_batch`
-(see there for the tuples ``it``, ``dat``, ``res``, ``nrm``, ``ctl``): :func:`residuals` at the
-current iterates, :func:`finish` (Clarabel's termination tests, full and reduced accuracy; a
-finished lane writes its answer and is freed), :func:`refill` (a free lane takes the next
-problem, cold or warm started, and computes its residuals as it loads it).
+Each function works on all ``L = len(tag)`` lanes of the kernel's iteration
+(:mod:`graspopt.ipm.kernel`, both entry points; see there for the tuples ``it``, ``dat``,
+``res``, ``nrm``, ``ctl``): :func:`residuals` at the current iterates, :func:`finish`
+(Clarabel's termination tests, full and reduced accuracy; a finished lane writes its answer and
+is freed), :func:`refill` (a free lane takes the next problem, cold or warm started, and
+computes its residuals as it loads it).
 """
 
 from __future__ import annotations
