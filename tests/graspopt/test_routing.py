@@ -99,3 +99,14 @@ def test_precompile_checks_every_lane_count_first(monkeypatch):
     for bad in ([1, 0], [True], [1.0], [257]):
         with pytest.raises(go.ParameterError, match="lanes"):
             pc.precompile(bad)
+
+
+def test_compile_command_without_numba_names_the_extra(monkeypatch, capsys):
+    from graspopt import cli
+
+    monkeypatch.setattr(native, "numba_available", lambda: False)
+    with pytest.raises(go.MissingExtraError, match="graspopt\\[fast\\]"):
+        go.precompile()
+    assert cli.main(["compile"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pip install 'graspopt[fast]'" in err
