@@ -43,9 +43,10 @@ def precompile(lanes: Sequence[int] = (1, 64)) -> list[Precompiled]:
     from ._native_kernel import _cached_entry
 
     counts = list(lanes)
+    lo, hi = native._RANGES["lanes"]  # (the native option's own range)
     for v in counts:
-        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 256:
-            raise ParameterError("lanes", v, "whole numbers in [1, 256]")
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise ParameterError("lanes", v, f"whole numbers in [{lo:g}, {hi:g}]")
     if not native.numba_available():
         raise MissingExtraError("numba", "fast", "compiling the native kernel")
     x = np.array([1.0, 0.0, 0.0])
@@ -53,7 +54,7 @@ def precompile(lanes: Sequence[int] = (1, 64)) -> list[Precompiled]:
     p = GraspProblem(c, f_ext=np.array([0.0, 0.0, -1.0]))
     done = []
     for v in dict.fromkeys(counts):  # (each once, in the order given)
-        cached = native.kernel_ready(v)
+        cached = _cached_entry(v)  # numba's index itself (kernel_ready also counts what this process ran)
         t0 = time.perf_counter()
         solver = native.NativeSolver(p, engine="numba", lanes=v)
         if v == 1:
