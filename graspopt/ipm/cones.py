@@ -11,19 +11,14 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
-from .settings import FASTMATH, HOT
-
-_jit = njit(fastmath=FASTMATH, error_model="numpy", **HOT)  # (inlined into the kernel: see settings.HOT)
-
+from .jit import hot
 
 # ----------------------------------------------------------------------------------------
 # cone operations on the rows nz..m-1 (zero-cone rows are skipped), lane-wise; ``tmp`` is a
 # (4, L) scratch array (per-lane accumulators keep the lane loop innermost)
 
 
-@_jit
+@hot
 def add_e(tag, v, a, nz, nn, soc_start):  # noqa: D103
     """V += a e per lane (e: identity of the cone product)."""
     L = len(tag)
@@ -37,7 +32,7 @@ def add_e(tag, v, a, nz, nn, soc_start):  # noqa: D103
             vc[0, lane] += a[lane]
 
 
-@_jit
+@hot
 def nt_scaling(tag, s, z, nz, nn, soc_start, soc_dim, w, eta, lam, ok, tmp):  # noqa: D103
     """Nesterov-Todd scaling: w (per row), eta (per SOC), lam = W z; ok[lane] = interior."""
     L = len(tag)
@@ -85,7 +80,7 @@ def nt_scaling(tag, s, z, nz, nn, soc_start, soc_dim, w, eta, lam, ok, tmp):  # 
     apply_w(tag, z, lam, nz, nn, soc_start, soc_dim, w, eta, 1.0, tmp)
 
 
-@_jit
+@hot
 def apply_w(tag, v, out, nz, nn, soc_start, soc_dim, w, eta, sg, tmp):  # noqa: D103
     """Out = W v (``sg = 1.0``) or W^-1 v (``sg = -1.0``) on the cone rows.
 
@@ -118,7 +113,7 @@ def apply_w(tag, v, out, nz, nn, soc_start, soc_dim, w, eta, sg, tmp):  # noqa: 
                 oc[j, lane] = dot[lane] * (vc[j, lane] + f[lane] * wc[j, lane])
 
 
-@_jit
+@hot
 def apply_h(tag, v, out, nz, nn, soc_start, soc_dim, w, eta, tmp):  # noqa: D103
     """Out = H v = W W v on the cone rows, 0 on the zero-cone rows."""
     L = len(tag)
@@ -148,7 +143,7 @@ def apply_h(tag, v, out, nz, nn, soc_start, soc_dim, w, eta, tmp):  # noqa: D103
                 oc[j, lane] = dot[lane] * wc[j, lane] + e2 * vc[j, lane]
 
 
-@_jit
+@hot
 def circ(tag, u, v, out, nz, nn, soc_start, soc_dim, tmp):  # noqa: D103
     """Jordan product out = u o v."""
     L = len(tag)
@@ -172,7 +167,7 @@ def circ(tag, u, v, out, nz, nn, soc_start, soc_dim, tmp):  # noqa: D103
             oc[0, lane] = dot[lane]
 
 
-@_jit
+@hot
 def inv_circ(tag, lam, v, out, nz, nn, soc_start, soc_dim, tmp):  # noqa: D103
     """Solve lam o out = v for out (Jordan product; out = lam^-1 v)."""
     L = len(tag)
@@ -200,7 +195,7 @@ def inv_circ(tag, lam, v, out, nz, nn, soc_start, soc_dim, tmp):  # noqa: D103
                 oc[j, lane] = (vc[j, lane] - oc[0, lane] * lc[j, lane]) / lc[0, lane]
 
 
-@_jit
+@hot
 def step_to_boundary(tag, u, du, nz, nn, soc_start, soc_dim, a, tmp):  # noqa: D103
     """a[lane] = min(a[lane], largest step keeping u + a du in the cone product)."""
     L = len(tag)

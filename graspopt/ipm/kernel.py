@@ -15,9 +15,10 @@ function takes first: a tuple's length is part of its numba type, so each lane c
 compiled separately with constant trip counts (``L = 1`` runs 1.6x faster than a run-time 1).
 A lane that has converged is frozen (its iterate no longer changes) while the others go on;
 lanes never mix, so a lane's numerical trouble cannot spoil another's answer. Two entry
-points run the same iteration (``_iterate``, inlined into each): :func:`solve_batch` (``L``
-lanes, work arrays allocated once per batch) and :func:`solve_one` (one lane, in a workspace
-its caller keeps: no allocation, no reference counting; the one-problem path). Both take the
+points run the same iteration (``_iterate``): :func:`solve_batch` (``L`` lanes, work arrays
+allocated once per batch; the iteration a call whose arrays do not overlap, see :mod:`.jit`)
+and :func:`solve_one` (one lane, the iteration inlined, in a workspace its caller keeps: no
+allocation, no reference counting; the one-problem path). Both take the
 named groups of :mod:`.layout` (:class:`~.layout.Packed`, the :class:`~.layout.Structure` in
 four arrays; :class:`~.layout.Batch`; :class:`~.layout.Output`; :func:`solve_one` also a
 :class:`~.layout.Work`); inside, arrays travel in small tuples: the
@@ -33,18 +34,15 @@ import math
 import sys
 
 import numpy as np
-from numba import njit
 
-from . import cones, kkt, lanes, layout, ldl, settings
+from . import cones, jit, kkt, lanes, layout, ldl, settings
 from .cache import key_on_sources
 from .cones import add_e, apply_h, apply_w, circ, inv_circ, nt_scaling, step_to_boundary
+from .jit import bare, entry, inline, inner
 from .kkt import fill_h, refine, refined_solve
 from .lanes import finish, refill, residuals
 from .ldl import ldl_back2, ldl_factor
 from .settings import (
-    BARE,
-    FASTMATH,
-    INLINE,
     INSUFF,
     NUMERR,
     S_DYN_DELTA,
@@ -58,16 +56,11 @@ from .settings import (
     S_STEP_FRAC,
 )
 
-_entry = njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-_bare = njit(cache=True, fastmath=FASTMATH, error_model="numpy", **BARE)  # (allocates nothing: settings.BARE)
-_inline = njit(fastmath=FASTMATH, error_model="numpy", **INLINE)  # (numba's IR inliner: settings.INLINE)
-
-
 # ----------------------------------------------------------------------------------------
 # the solver
 
 
-@_inline
+@inline
 def unpack(pk):
     """Return the :class:`~.layout.Structure` of views into the arrays of ``pk`` (:class:`~.layout.Packed`)."""
     c, i, u, f = pk.cut, pk.ints, pk.uints, pk.floats
@@ -79,16 +72,16 @@ def unpack(pk):
     )  # fmt: skip
 
 
-_work_sizes = _inline(layout.work_sizes)
+_work_sizes = inline(layout.work_sizes)
 
 
-@_inline
+@inline
 def _sizes(st):
     """:func:`~.layout.work_sizes` of the structure ``st``."""
     return _work_sizes(st.dims[0], st.dims[1], st.Ki.size, st.Li.size, st.a_rows.size, st.soc_start.size)
 
 
-@_entry
+@entry
 def solve_batch(tag, packed, batch, settings, out):
     """Solve ``batch`` (:class:`~.layout.Batch`) of the structure ``packed`` (:class:`~.layout.Packed`) into ``out``.
 
@@ -110,10 +103,10 @@ def solve_batch(tag, packed, batch, settings, out):
     )  # fmt: skip
     # the lanes' scalars as rows of one block (36 allocations of L numbers each cost about 2 us)
     bl = np.zeros((r[34], L))
-    _iterate(tag, st, batch, settings, out, wk, bl, np.zeros((3, L), np.bool_), np.zeros((3, L), np.int64))
+    _iterate_lanes(tag, st, batch, settings, out, wk, bl, np.zeros((3, L), np.bool_), np.zeros((3, L), np.int64))
 
 
-@_bare
+@bare
 def solve_one(packed, batch, settings, out, work):
     """:func:`solve_batch` with one lane, in the caller's workspace ``work`` (:class:`~.layout.Work`).
 
@@ -147,9 +140,9 @@ def solve_one(packed, batch, settings, out, work):
     _iterate((0,), st, batch, settings, out, wk, W[c[34] : c[35]], work.flags, work.ints)
 
 
-@_inline
+@inline
 def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
-    """Run the interior-point iteration of :func:`solve_batch` and :func:`solve_one` (inlined into both).
+    """Run the interior-point iteration of :func:`solve_batch` (as ``_iterate_lanes``) and :func:`solve_one`.
 
     ``wk``: the 34 zeroed ``(dim, L)`` work arrays (:func:`~.layout.work_sizes` order), ``bl`` the
     zeroed ``(29, L)`` rows of the lanes' scalars, ``bb`` ``(3, L)`` flags, ``bi`` ``(3, L)`` counters.
@@ -368,6 +361,12 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
                 kappa[lane] += alpha[lane] * dkappa[lane]
 
 
+#: the iteration as a call for :func:`solve_batch`: compiled once more, as :func:`~.jit.inner`, whose
+#: arrays do not overlap (in-process A/B against the inlined iteration, 64 lanes: 0.96 per solve, the
+#: same bits, compile time unchanged; inlined, the lane loops of the iteration itself test their arrays
+#: for overlap). :func:`solve_one` keeps it inlined: there the call was 4 % slower.
+_iterate_lanes = inner(_iterate.py_func)
+
 # each cached entry point holds the code of every module above: key its cache on all of them
 for _entry_point in (solve_batch, solve_one):
-    key_on_sources(_entry_point, [sys.modules[__name__], cones, kkt, lanes, layout, ldl, settings])
+    key_on_sources(_entry_point, [sys.modules[__name__], cones, jit, kkt, lanes, layout, ldl, settings])

@@ -4,20 +4,15 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
 from .cones import apply_h
+from .jit import hot, inner
 from .ldl import ldl_solve
-from .settings import FASTMATH, HOT, INNER
-
-_jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)
-_hot = njit(fastmath=FASTMATH, error_model="numpy", **HOT)  # every iteration: inlined (settings.HOT)
 
 # ----------------------------------------------------------------------------------------
 # KKT assembly, multiply and refined solve
 
 
-@_hot
+@hot
 def fill_h(tag, Kx, n, cones, scaling, pos, reg):
     """Write -(H + reg) into the row block of the KKT values.
 
@@ -51,7 +46,7 @@ def fill_h(tag, Kx, n, cones, scaling, pos, reg):
                 k += 1
 
 
-@_jit
+@inner
 def kkt_mul(tag, v, out, kkt, tmp):
     """Out = [P, A'; A, -H] v (unregularised); ``kkt`` as in :func:`refine`."""
     n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta = kkt
@@ -71,7 +66,7 @@ def kkt_mul(tag, v, out, kkt, tmp):
             outr[r, lane] += av[k, lane] * v[c, lane]
 
 
-@_hot
+@hot
 def refined_solve(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
     """Solve the factorised KKT system, then :func:`refine` the lanes with ``need``."""
     nk, Lp, Li, Lx, Di, perm = pat
@@ -79,7 +74,7 @@ def refined_solve(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
     refine(tag, pat, kkt, rhs, out, work, ir, need)
 
 
-@_jit
+@inner
 def refine(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
     """Refine ``out`` against the unregularised matrix in the lanes with ``need``.
 

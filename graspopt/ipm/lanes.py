@@ -12,13 +12,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from .jit import hot
 from .settings import (
     ASOLVED,
     DINF,
-    FASTMATH,
-    HOT,
     I_DCOST,
     I_GAP,
     I_PCOST,
@@ -47,10 +44,8 @@ from .settings import (
 
 __all__ = ["finish", "refill", "residuals"]
 
-_jit = njit(fastmath=FASTMATH, error_model="numpy", **HOT)  # (inlined into the kernel: see settings.HOT)
 
-
-@_jit
+@hot
 def _load(lane, bi, batch, dat, Kx, st, reg, it, res):
     """Put problem ``bi`` into ``lane`` (its data, the constant part of its KKT values) and its residuals.
 
@@ -100,7 +95,7 @@ def _load(lane, bi, batch, dat, Kx, st, reg, it, res):
     rtau[lane] = qx + bz + kappa[lane] + xp / tl
 
 
-@_jit
+@hot
 def residuals(tag, st, it, dat, res, nrm):
     """r_x, r_z, r_tau and the norms of every lane at its current iterate."""
     n, m = st.dims[0], st.dims[1]
@@ -152,7 +147,7 @@ def residuals(tag, st, it, dat, res, nrm):
         rtau[lane] = qxv[lane] + bzv[lane] + kappa[lane] + xpx[lane] / tau[lane]
 
 
-@_jit
+@hot
 def finish(tag, st, settings, it, dat, res, nrm, ctl, out, normq):
     """Termination test of the running lanes; a finished lane writes its answer and is freed.
 
@@ -235,7 +230,7 @@ def finish(tag, st, settings, it, dat, res, nrm, ctl, out, normq):
             owner[lane] = -1
 
 
-@_jit
+@hot
 def refill(tag, st, batch, settings, it, dat, ctl, Kx, nxt, res):
     """Load new problems (or warm starts) into free lanes with their residuals; return (next problem, lanes running)."""
     n, m, nz, nn = st.dims[0], st.dims[1], st.dims[2], st.dims[3]

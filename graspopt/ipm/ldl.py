@@ -10,18 +10,13 @@ Part of the compiled kernel (see :mod:`.kernel` for the lane layout).
 
 from __future__ import annotations
 
-from numba import njit
-
-from .settings import FASTMATH, INNER
-
-_jit = njit(fastmath=FASTMATH, error_model="numpy", **INNER)  # (calls, not inlined: see settings.HOT)
-
+from .jit import inner
 
 # ----------------------------------------------------------------------------------------
 # sparse LDL' with a fixed pattern (up-looking, row patterns precomputed), lane-wise
 
 
-@_jit
+@inner
 def ldl_factor(tag, sym, Kx, fac, work, reg, dyn, rhs, fwd):
     """LDL' of every lane's Kx into ``fac = (Lx, Di)``; dyn[lane] = a pivot needed dynamic regularisation.
 
@@ -84,7 +79,7 @@ def ldl_factor(tag, sym, Kx, fac, work, reg, dyn, rhs, fwd):
                 Di[k, lane] = 1.0 / dk
 
 
-@_jit
+@inner
 def _factor_one(sym, Kx, fac, Y, reg, dyn, rhs, fwd):
     """:func:`ldl_factor` of one lane, with ``Di`` holding the pivots themselves (see the module docstring).
 
@@ -128,7 +123,7 @@ def _factor_one(sym, Kx, fac, Y, reg, dyn, rhs, fwd):
             Di[k, 0] = dk
 
 
-@_jit
+@inner
 def ldl_back2(tag, nk, Lp, Li, Lx, Di, perm, w, out, w2, out2):  # noqa: D103
     """Finish two solves whose forward substitution was done by ``ldl_factor(fwd=True)``."""
     L = len(tag)
@@ -168,7 +163,7 @@ def ldl_back2(tag, nk, Lp, Li, Lx, Di, perm, w, out, w2, out2):  # noqa: D103
             out2[pk, lane] = w2[k, lane]
 
 
-@_jit
+@inner
 def ldl_solve(tag, nk, Lp, Li, Lx, Di, perm, rhs, out, w):  # noqa: D103
     L = len(tag)
     if L == 1:  # one lane: each row's entry and sum in registers (the same order: the same bits)

@@ -29,7 +29,8 @@ FASTMATH = {"contract"}
 #: increfed and decrefed every array argument: about 15 % of a one-lane solve; these functions
 #: allocate nothing); not cached on their own (the entry point's cached object code holds them,
 #: and writing each one's object code to the cache as well cost about 2 s of every compile).
-#: The entry points (``_entry``) keep their wrappers, NRT and cache.
+#: The entry points (``jit.entry``) keep their wrappers, NRT and cache. The functions of this kind
+#: (and of :data:`HOT`) are also compiled with ``noalias`` arguments (:class:`~.jit.NoAliasCompiler`).
 INNER: dict[str, Any] = {"no_cpython_wrapper": True, "_nrt": False, "cache": False}
 #: numba options of the inner functions of every iteration: as :data:`INNER`, and inlined by LLVM
 #: into the kernel (``forceinline``: LLVM's alwaysinline; numba still types each one once). Each
@@ -47,7 +48,7 @@ HOT: dict[str, Any] = dict(INNER, forceinline=True)
 #: the same bits.
 BARE: dict[str, Any] = {"_nrt": False}
 #: numba options of the small helpers that return views (:func:`~.kernel.unpack`) and of the
-#: iteration itself (``kernel._iterate``, one call site per entry point): inlined by numba's own
+#: one-lane iteration (``kernel._iterate`` in :func:`~.kernel.solve_one`): inlined by numba's own
 #: IR inliner, i.e. typed inside each caller. A function without NRT may not return a view it
 #: made (and the one-lane entry has no NRT); LLVM's inlining (:data:`HOT`) would also compile
 #: the iteration once more on its own (about +5 s of every compile).
