@@ -76,13 +76,20 @@ def _load(lane, bi, batch, dat, Kx, st, reg, it, res):
         br = B_vals[bi, r]
         bv[r, lane] = br
         rz[r, lane] = s[r, lane] - br * tl
+    warm = batch.warm[bi]
     for k in range(nnza):
         a = A_vals[bi, k]
         av[k, lane] = a
         Kx[pos_a[k], lane] = a
         r, c = a_rows[k], a_cols[k]
-        rz[r, lane] += a * x[c, lane]
-        aty[c, lane] += a * z[r, lane]
+        # a cold start has x = 0 and z = e: the terms a x and a 0 add +-0 and change nothing (the
+        # same bits as adding them, for the finite numbers every caller checks; rz and aty start as
+        # +0 or non-zero), so they are skipped: a strided read-modify-write each, about 2 % of the kernel
+        zr = z[r, lane]
+        if warm:
+            rz[r, lane] += a * x[c, lane]
+        if warm or zr != 0.0:
+            aty[c, lane] += a * zr
     qx = 0.0
     for j in range(n):
         rx[j, lane] = px[j, lane] + aty[j, lane] + q[j] * tl
