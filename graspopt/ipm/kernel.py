@@ -100,9 +100,10 @@ def solve_batch(tag, packed, batch, settings, out):
         np.zeros((r[22], L)), np.zeros((r[23], L)), np.zeros((r[24], L)), np.zeros((r[25], L)),
         np.zeros((r[26], L)), np.zeros((r[27], L)), np.zeros((r[28], L)), np.zeros((r[29], L)),
         np.zeros((r[30], L)), np.zeros((r[31], L)), np.zeros((r[32], L)), np.zeros((r[33], L)),
+        np.zeros((r[34], L)),
     )  # fmt: skip
     # the lanes' scalars as rows of one block (36 allocations of L numbers each cost about 2 us)
-    bl = np.zeros((r[34], L))
+    bl = np.zeros((r[35], L))
     _iterate_lanes(tag, st, batch, settings, out, wk, bl, np.zeros((3, L), np.bool_), np.zeros((3, L), np.int64))
 
 
@@ -135,16 +136,16 @@ def solve_one(packed, batch, settings, out, work):
         W[c[17] : c[18]], W[c[18] : c[19]], W[c[19] : c[20]], W[c[20] : c[21]], W[c[21] : c[22]],
         W[c[22] : c[23]], W[c[23] : c[24]], W[c[24] : c[25]], W[c[25] : c[26]], W[c[26] : c[27]],
         W[c[27] : c[28]], W[c[28] : c[29]], W[c[29] : c[30]], W[c[30] : c[31]], W[c[31] : c[32]],
-        W[c[32] : c[33]], W[c[33] : c[34]],
+        W[c[32] : c[33]], W[c[33] : c[34]], W[c[34] : c[35]],
     )  # fmt: skip
-    _iterate((0,), st, batch, settings, out, wk, W[c[34] : c[35]], work.flags, work.ints)
+    _iterate((0,), st, batch, settings, out, wk, W[c[35] : c[36]], work.flags, work.ints)
 
 
 @inline
 def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
     """Run the interior-point iteration of :func:`solve_batch` (as ``_iterate_lanes``) and :func:`solve_one`.
 
-    ``wk``: the 34 zeroed ``(dim, L)`` work arrays (:func:`~.layout.work_sizes` order), ``bl`` the
+    ``wk``: the 35 zeroed ``(dim, L)`` work arrays (:func:`~.layout.work_sizes` order), ``bl`` the
     zeroed ``(29, L)`` rows of the lanes' scalars, ``bb`` ``(3, L)`` flags, ``bi`` ``(3, L)`` counters.
     """
     dims, soc_start, soc_dim, a_rows, a_cols, q = st.dims, st.soc_start, st.soc_dim, st.a_rows, st.a_cols, st.q
@@ -156,7 +157,7 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
     nsoc = soc_start.size
     L = len(tag)  # lanes: a tuple's length is a compile-time constant
     Kx, Lx, Di, Y, wv, res, corr, kv, rhs, rhs2, sol1, sol2, av, bv, pv, x, s, z, rx, rz, px, aty, w = wk[:23]
-    eta, lam, dx, dz, ds, dsa, dza, t1, t2, t3, tmp = wk[23:]
+    eta, lam, dx, dz, ds, dsa, dza, t1, t2, t3, tmp, g = wk[23:]
     # Di: the inverse pivots of the LDL'; x = 0, s = z = e at the start (see below), w = eta = lam = e
     s[:] = 1.0
     z[:] = 1.0
@@ -251,9 +252,12 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
             tl = tau[lane]
             den[lane] = -kappa[lane] / tl - xpx[lane] / (tl * tl)
             mu[lane] = kappa[lane] * tl
+        # g = q + 2 P xi, kept for the two phases' dtau (its division per entry was about 2 % of
+        # the 64-lane kernel when computed three times)
         for j in range(n):
             for lane in range(L):
-                den[lane] += (q[j] + 2.0 * px[j, lane] / tau[lane]) * sol1[j, lane]
+                g[j, lane] = q[j] + 2.0 * px[j, lane] / tau[lane]
+                den[lane] += g[j, lane] * sol1[j, lane]
         for r in range(m):
             for lane in range(L):
                 den[lane] += bv[r, lane] * sol1_z[r, lane]
@@ -300,7 +304,7 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
                 dtau[lane] = -(1.0 - sigma[lane]) * rtau[lane] + dkap[lane] / tau[lane]
             for j in range(n):
                 for lane in range(L):
-                    dtau[lane] -= (q[j] + 2.0 * px[j, lane] / tau[lane]) * sol2[j, lane]
+                    dtau[lane] -= g[j, lane] * sol2[j, lane]
             for r in range(m):
                 for lane in range(L):
                     dtau[lane] -= bv[r, lane] * sol2_z[r, lane]
@@ -364,7 +368,7 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
 #: the iteration as a call for :func:`solve_batch`: compiled once more, as :func:`~.jit.inner`, whose
 #: arrays do not overlap (in-process A/B against the inlined iteration, 64 lanes: 0.96 per solve, the
 #: same bits, compile time unchanged; inlined, the lane loops of the iteration itself test their arrays
-#: for overlap). :func:`solve_one` keeps it inlined: there the call was 4 % slower.
+#: for overlap). :func:`solve_one` keeps it inlined: there the call was 1.23x slower (31 rounds).
 _iterate_lanes = inner(_iterate.py_func)
 
 # each cached entry point holds the code of every module above: key its cache on all of them
