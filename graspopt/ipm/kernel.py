@@ -22,7 +22,8 @@ allocation, no reference counting; the one-problem path). Both take the
 named groups of :mod:`.layout` (:class:`~.layout.Packed`, the :class:`~.layout.Structure` in
 four arrays; :class:`~.layout.Batch`; :class:`~.layout.Output`; :func:`solve_one` also a
 :class:`~.layout.Work`); inside, arrays travel in small tuples: the
-iterate ``it = (x, s, z, tau, kappa)``, the lanes' numbers ``dat = (A values, b, P diagonal)``,
+iterate ``it = (x, s, z, tau, kappa)``, the lanes' numbers ``dat = (KKT values (A's at
+``st.pos_a``), b, P diagonal)``,
 the residuals ``res`` and their norms ``nrm``, the lanes' bookkeeping ``ctl = (owner, pending
 status, iterations)``. Each phase of an iteration is its own compiled function (numba types a
 few small functions much faster than one large one).
@@ -100,10 +101,9 @@ def solve_batch(tag, packed, batch, settings, out):
         np.zeros((r[22], L)), np.zeros((r[23], L)), np.zeros((r[24], L)), np.zeros((r[25], L)),
         np.zeros((r[26], L)), np.zeros((r[27], L)), np.zeros((r[28], L)), np.zeros((r[29], L)),
         np.zeros((r[30], L)), np.zeros((r[31], L)), np.zeros((r[32], L)), np.zeros((r[33], L)),
-        np.zeros((r[34], L)),
     )  # fmt: skip
     # the lanes' scalars as rows of one block (36 allocations of L numbers each cost about 2 us)
-    bl = np.zeros((r[35], L))
+    bl = np.zeros((r[34], L))
     _iterate_lanes(tag, st, batch, settings, out, wk, bl, np.zeros((3, L), np.bool_), np.zeros((3, L), np.int64))
 
 
@@ -136,16 +136,16 @@ def solve_one(packed, batch, settings, out, work):
         W[c[17] : c[18]], W[c[18] : c[19]], W[c[19] : c[20]], W[c[20] : c[21]], W[c[21] : c[22]],
         W[c[22] : c[23]], W[c[23] : c[24]], W[c[24] : c[25]], W[c[25] : c[26]], W[c[26] : c[27]],
         W[c[27] : c[28]], W[c[28] : c[29]], W[c[29] : c[30]], W[c[30] : c[31]], W[c[31] : c[32]],
-        W[c[32] : c[33]], W[c[33] : c[34]], W[c[34] : c[35]],
+        W[c[32] : c[33]], W[c[33] : c[34]],
     )  # fmt: skip
-    _iterate((0,), st, batch, settings, out, wk, W[c[35] : c[36]], work.flags, work.ints)
+    _iterate((0,), st, batch, settings, out, wk, W[c[34] : c[35]], work.flags, work.ints)
 
 
 @inline
 def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
     """Run the interior-point iteration of :func:`solve_batch` (as ``_iterate_lanes``) and :func:`solve_one`.
 
-    ``wk``: the 35 zeroed ``(dim, L)`` work arrays (:func:`~.layout.work_sizes` order), ``bl`` the
+    ``wk``: the 34 zeroed ``(dim, L)`` work arrays (:func:`~.layout.work_sizes` order), ``bl`` the
     zeroed ``(29, L)`` rows of the lanes' scalars, ``bb`` ``(3, L)`` flags, ``bi`` ``(3, L)`` counters.
     """
     dims, soc_start, soc_dim, a_rows, a_cols, q = st.dims, st.soc_start, st.soc_dim, st.a_rows, st.a_cols, st.q
@@ -156,8 +156,8 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
     nk = n + m
     nsoc = soc_start.size
     L = len(tag)  # lanes: a tuple's length is a compile-time constant
-    Kx, Lx, Di, Y, wv, res, corr, kv, rhs, rhs2, sol1, sol2, av, bv, pv, x, s, z, rx, rz, px, aty, w = wk[:23]
-    eta, lam, dx, dz, ds, dsa, dza, t1, t2, t3, tmp, g = wk[23:]
+    Kx, Lx, Di, Y, wv, res, corr, kv, rhs, rhs2, sol1, sol2, bv, pv, x, s, z, rx, rz, px, aty, w = wk[:22]
+    eta, lam, dx, dz, ds, dsa, dza, t1, t2, t3, tmp, g = wk[22:]
     # Di: the inverse pivots of the LDL'; x = 0, s = z = e at the start (see below), w = eta = lam = e
     s[:] = 1.0
     z[:] = 1.0
@@ -189,7 +189,7 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
     for j in range(n):
         normq = max(normq, abs(q[j]))
     patf = (nk, Lp, Li, Lx, Di, perm)
-    kkt = (n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta)
+    kkt = (n, m, a_rows, a_cols, st.pos_a, Kx, pv, nz, nn, soc_start, soc_dim, w, eta)
     work = (wv, res, corr, kv, nres, prev, tolv, tmp)
     nxt = np.int64(0)  # next problem to load (not a literal 0: refill would compile twice)
     # the row blocks of the KKT vectors as views (indexed from 0: no wrap-around test on n + r)
@@ -201,7 +201,7 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
     # that loads it (no separate initialisation solve; on the benchmark sets this start also
     # needs about one iteration fewer than Clarabel's least-squares one)
     it = (x, s, z, tau, kappa)
-    dat = (av, bv, pv)
+    dat = (Kx, bv, pv)  # (A's values are in Kx, at rows st.pos_a)
     resid = (rx, rz, px, aty, rtau, xpx, qxv, bzv)
     nrm = (normx, nrx, npx, naty, normz, norms, nrz, nas)
     ctl = (owner, pending, iters)
@@ -214,7 +214,7 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
     while True:
         residuals(tag, st, it, dat, resid, nrm)
         finish(tag, st, settings, it, dat, resid, nrm, ctl, out, normq)
-        nxt, n_run = refill(tag, st, batch, settings, it, dat, ctl, Kx, nxt, resid)  # (with their residuals)
+        nxt, n_run = refill(tag, st, batch, settings, it, dat, ctl, nxt, resid)  # (with their residuals)
         if n_run == 0:
             break
 

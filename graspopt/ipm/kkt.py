@@ -49,7 +49,7 @@ def fill_h(tag, Kx, n, cones, scaling, pos, reg):
 @inner
 def kkt_mul(tag, v, out, kkt, tmp):
     """Out = [P, A'; A, -H] v (unregularised); ``kkt`` as in :func:`refine`."""
-    n, m, a_rows, a_cols, av, pv, nz, nn, soc_start, soc_dim, w, eta = kkt
+    n, m, a_rows, a_cols, pos_a, Kx, pv, nz, nn, soc_start, soc_dim, w, eta = kkt
     L = len(tag)
     for j in range(n):
         for lane in range(L):
@@ -60,10 +60,10 @@ def kkt_mul(tag, v, out, kkt, tmp):
             out[r, lane] = -out[r, lane]
     vr, outr = v[n:], out[n:]  # the row block (A's row indices are unsigned: no n + r)
     for k in range(a_rows.size):
-        r, c = a_rows[k], a_cols[k]
+        r, c, pa = a_rows[k], a_cols[k], pos_a[k]
         for lane in range(L):
-            out[c, lane] += av[k, lane] * vr[r, lane]
-            outr[r, lane] += av[k, lane] * v[c, lane]
+            out[c, lane] += Kx[pa, lane] * vr[r, lane]
+            outr[r, lane] += Kx[pa, lane] * v[c, lane]
 
 
 @hot

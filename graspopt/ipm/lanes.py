@@ -46,7 +46,7 @@ __all__ = ["finish", "refill", "residuals"]
 
 
 @hot
-def _load(lane, bi, batch, dat, Kx, st, reg, it, res):
+def _load(lane, bi, batch, dat, st, reg, it, res):
     """Put problem ``bi`` into ``lane`` (its data, the constant part of its KKT values) and its residuals.
 
     The lane's iterate ``it`` must be set. Its residuals (``res``: r_x, r_z, P x, x' P x, q' x,
@@ -56,11 +56,11 @@ def _load(lane, bi, batch, dat, Kx, st, reg, it, res):
     residuals after a refill (nearly every iteration with 64 lanes, about 8 % of the kernel).
     """
     A_vals, B_vals, P_vals = batch.A_vals, batch.B_vals, batch.P_vals
-    av, bv, pv = dat
+    Kx, bv, pv = dat
     x, s, z, tau, kappa = it
     rx, rz, px, aty, rtau, xpx, qxv, bzv = res
     pos_a, pos_diag, a_rows, a_cols, q = st.pos_a, st.pos_diag, st.a_rows, st.a_cols, st.q
-    n, m, nnza = pv.shape[0], bv.shape[0], av.shape[0]
+    n, m, nnza = pv.shape[0], bv.shape[0], pos_a.size
     tl = tau[lane]
     xp = 0.0
     for j in range(n):
@@ -79,7 +79,6 @@ def _load(lane, bi, batch, dat, Kx, st, reg, it, res):
     warm = batch.warm[bi]
     for k in range(nnza):
         a = A_vals[bi, k]
-        av[k, lane] = a
         Kx[pos_a[k], lane] = a
         r, c = a_rows[k], a_cols[k]
         # a cold start has x = 0 and z = e: the terms a x and a 0 add +-0 and change nothing (the
@@ -108,9 +107,9 @@ def residuals(tag, st, it, dat, res, nrm):
     n, m = st.dims[0], st.dims[1]
     nnza = st.a_rows.size
     L = len(tag)
-    a_rows, a_cols, q = st.a_rows, st.a_cols, st.q
+    a_rows, a_cols, q, pos_a = st.a_rows, st.a_cols, st.q, st.pos_a
     x, s, z, tau, kappa = it
-    av, bv, pv = dat
+    Kx, bv, pv = dat
     rx, rz, px, aty, rtau, xpx, qxv, bzv = res
     normx, nrx, npx, naty, normz, norms, nrz, nas = nrm
     for lane in range(L):
@@ -124,10 +123,10 @@ def residuals(tag, st, it, dat, res, nrm):
         for lane in range(L):
             rz[r, lane] = s[r, lane] - bv[r, lane] * tau[lane]
     for k in range(nnza):
-        r, c = a_rows[k], a_cols[k]
+        r, c, pa = a_rows[k], a_cols[k], pos_a[k]
         for lane in range(L):
-            rz[r, lane] += av[k, lane] * x[c, lane]
-            aty[c, lane] += av[k, lane] * z[r, lane]
+            rz[r, lane] += Kx[pa, lane] * x[c, lane]
+            aty[c, lane] += Kx[pa, lane] * z[r, lane]
     for lane in range(L):
         qxv[lane] = bzv[lane] = 0.0
         normx[lane] = nrx[lane] = npx[lane] = naty[lane] = 0.0
@@ -166,7 +165,7 @@ def finish(tag, st, settings, it, dat, res, nrm, ctl, out, normq):
     n, m = st.dims[0], st.dims[1]
     L = len(tag)
     x, s, z, tau, kappa = it
-    av, bv, pv = dat
+    _, bv, pv = dat
     rx, rz, px, aty, rtau, xpx, qxv, bzv = res
     normx, nrx, npx, naty, normz, norms, nrz, nas = nrm
     owner, pending, iters = ctl
@@ -238,7 +237,7 @@ def finish(tag, st, settings, it, dat, res, nrm, ctl, out, normq):
 
 
 @hot
-def refill(tag, st, batch, settings, it, dat, ctl, Kx, nxt, res):
+def refill(tag, st, batch, settings, it, dat, ctl, nxt, res):
     """Load new problems (or warm starts) into free lanes with their residuals; return (next problem, lanes running)."""
     n, m, nz, nn = st.dims[0], st.dims[1], st.dims[2], st.dims[3]
     soc_start, soc_dim = st.soc_start, st.soc_dim
@@ -287,7 +286,7 @@ def refill(tag, st, batch, settings, it, dat, ctl, Kx, nxt, res):
                     v[soc_start[c], lane] += lift
             if warm[bi]:
                 kappa[lane] = shift
-            _load(lane, bi, batch, dat, Kx, st, reg, it, res)
+            _load(lane, bi, batch, dat, st, reg, it, res)
             nxt += 1
         if owner[lane] >= 0:
             n_run += 1

@@ -161,7 +161,7 @@ N_SCALARS = 29
 
 
 def work_sizes(n: int, m: int, n_ki: int, n_li: int, n_a: int, n_soc: int) -> tuple[int, ...]:
-    """Rows of the kernel's 35 work arrays, in the kernel's order, then of its per-lane scalars.
+    """Rows of the kernel's 34 work arrays, in the kernel's order, then of its per-lane scalars.
 
     ``n`` unknowns, ``m`` rows, ``n_ki`` entries of the KKT pattern, ``n_li`` of L, ``n_a`` of A,
     ``n_soc`` second-order cones. Plain arithmetic: the compiled kernel runs this same function
@@ -169,7 +169,7 @@ def work_sizes(n: int, m: int, n_ki: int, n_li: int, n_a: int, n_soc: int) -> tu
     """
     nk = n + m
     return (
-        n_ki, max(n_li, 1), nk, nk, nk, nk, nk, nk, nk, nk, nk, nk, n_a, m, n, n, m, m, n, m, n, n, m,
+        n_ki, max(n_li, 1), nk, nk, nk, nk, nk, nk, nk, nk, nk, nk, m, n, n, m, m, n, m, n, n, m,
         max(n_soc, 1), m, n, m, m, m, m, m, m, m, 4, n, N_SCALARS,
     )  # fmt: skip
 
@@ -181,7 +181,7 @@ class Work(NamedTuple):
     it zeroes the workspace at every call (a solve starts from nothing it kept).
     """
 
-    cut: I  #: (37,) bounds of each work array's rows in ``floats`` (:func:`work_sizes` order)
+    cut: I  #: (36,) bounds of each work array's rows in ``floats`` (:func:`work_sizes` order)
     floats: F  #: (rows, 1) the work arrays and the scalars' rows, end to end
     flags: NDArray[np.bool_]  #: (3, 1)
     ints: I  #: (3, 1)

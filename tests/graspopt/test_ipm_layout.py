@@ -77,12 +77,13 @@ def test_work_sizes_cover_every_work_array():
     w = new_work_one(pk)
     n, m = int(st.dims[0]), int(st.dims[1])
     rows = work_sizes(n, m, st.Ki.size, st.Li.size, st.a_rows.size, st.soc_start.size)
-    assert len(rows) == 36 and rows[-1] == N_SCALARS
+    assert len(rows) == 35 and rows[-1] == N_SCALARS
     assert np.array_equal(np.diff(w.cut), rows) and w.floats.shape == (sum(rows), 1)
-    # the old single count of the one-lane block (the 34 arrays, and g = q + 2 P xi: n rows) plus the scalars' rows
+    # the old single count of the one-lane block (the 34 arrays; since then g = q + 2 P xi added, n rows,
+    # and A's values no longer copied out of the KKT values, n_a rows less) plus the scalars' rows
     nk = n + m
     old = st.Ki.size + max(st.Li.size, 1) + 10 * nk + st.a_rows.size + 6 * n + 13 * m + max(st.soc_start.size, 1) + 4
-    assert sum(rows) == old + n + N_SCALARS
+    assert sum(rows) == old + n - st.a_rows.size + N_SCALARS
 
 
 @pytest.mark.parametrize(("model", "n"), [("point", 2), ("soft_elliptic", 4)])
