@@ -304,9 +304,12 @@ class NativeSolver(ReusableSolver):
             )
             self._merge(out, redo, again)
         x, s_, z, tau, kappa, status, iters, info = out
-        # an answer with non-finite numbers (overflow inside the iteration) is never "solved"
-        broken = ((status == 0) | (status == 5)) & ~(finite_rows(x, s_, z, tau[:, None]) & (tau > 0))
-        status[broken] = STATUS_NAMES.index("NumericalError")
+        # an answer with non-finite numbers (overflow inside the iteration) is never "solved": the
+        # compiled kernel tests every answer it writes (lanes.finish; tests/reliability/test_guards.py),
+        # the numpy engine's answers are tested here (for the kernel's, this pass was 1 % of a batch)
+        if self.engine != "numba":
+            broken = ((status == 0) | (status == 5)) & ~(finite_rows(x, s_, z, tau[:, None]) & (tau > 0))
+            status[broken] = STATUS_NAMES.index("NumericalError")
         res = NativeResult(x, s_, z, tau, kappa, status, iters, info, time.perf_counter() - t0)
         self._last, self._last_one = res, False
         return res
