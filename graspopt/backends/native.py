@@ -267,9 +267,11 @@ class NativeSolver(ReusableSolver):
             warm &= np.isfinite(X0).all(1) & np.isfinite(S0).all(1) & np.isfinite(Z0).all(1)
         t0 = time.perf_counter()
         # every row is checked at the boundary: a row with NaN or Inf numbers is not solved (its
-        # own status, NaN answers) and does not reach the kernel, so it cannot touch other rows
-        good = finite_rows(A_vals, b, p_diag)
-        if good.all():
+        # own status, NaN answers) and cannot touch other rows. The compiled kernel checks each
+        # row as it comes up for loading, before any arithmetic on it (lanes.refill: nearly free,
+        # where this pass cost about 1.5 % of a batch); the numpy engine gets only the clean rows
+        good = finite_rows(A_vals, b, p_diag) if self.engine != "numba" else None
+        if good is None or good.all():
             out = self._run(self._settings, A_vals, b, p_diag, warm, X0, S0, Z0)
         else:
             out = _invalid_rows(B, n, m)

@@ -214,7 +214,7 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
     while True:
         residuals(tag, st, it, dat, resid, nrm)
         finish(tag, st, settings, it, dat, resid, nrm, ctl, out, normq)
-        nxt, n_run = refill(tag, st, batch, settings, it, dat, ctl, nxt, resid)  # (with their residuals)
+        nxt, n_run = refill(tag, st, batch, settings, it, dat, ctl, nxt, resid, out)  # (with their residuals)
         if n_run == 0:
             break
 

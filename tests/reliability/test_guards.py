@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 import cpg
 import graspopt as go
 from graspopt.hand import DEFAULT_GEOMETRY, can_grasp, contact_targets, graspable_diameters, ik_closed_form
+from graspopt.ipm.settings import STATUS_NAMES
 from graspopt.ipm.symbolic import _order, kkt_pattern
 from sim2d import Scenario, ScenarioError, default_scenario
 from tests.graspopt.helpers import random_feasible, random_infeasible
@@ -40,6 +41,31 @@ def test_native_non_finite_rows_are_never_solved_and_leave_the_others_alone(engi
     assert np.array_equal(res.x[good], clean.x[good]) and np.array_equal(res.status[good], clean.status[good])
     every_bad = solver.solve_arrays(np.full_like(A, np.nan), b, p)
     assert set(every_bad.names) == {"InvalidData"}
+
+
+@pytest.mark.parametrize("lanes", [1, 64])
+def test_native_kernel_refuses_non_finite_rows_itself(lanes):
+    # the compiled kernel is its own boundary (lanes.refill): solve_arrays no longer filters the rows first
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(5)
+    probs = [random_feasible(rng, 3, "soft_linear") for _ in range(70)]
+    solver = go.make_solver(probs[0], "native")
+    A, b, p = solver.arrays(probs)
+    n, m = int(solver.pattern.dims[0]), int(solver.pattern.dims[1])
+    cold = (np.zeros(70, np.bool_), np.zeros((70, n)), np.zeros((70, m)), np.zeros((70, m)))
+    ref = solver._run(solver._settings, A, b, p, *cold, lanes=lanes)
+    A[[0, 5, 69], 2] = [np.nan, np.inf, -np.inf]
+    b[7, 1] = np.nan
+    if p.shape[1]:
+        p[9, 0] = np.inf
+    bad = ~(np.isfinite(A).all(1) & np.isfinite(b).all(1) & np.isfinite(p).all(1))
+    x, s, z, tau, kappa, status, iters, info = solver._run(solver._settings, A, b, p, *cold, lanes=lanes)
+    assert (status[bad] == STATUS_NAMES.index("InvalidData")).all() and (iters[bad] == 0).all()
+    for a in (x, s, z, tau, kappa, info):
+        assert np.isnan(a[bad]).all()
+    # the other rows: the bits of a run without the refused ones
+    for a, r in zip((x, s, z, tau, kappa, status, iters, info), ref, strict=True):
+        assert np.array_equal(a[~bad], r[~bad])
 
 
 def test_native_overflow_inside_the_iteration_is_not_solved():
