@@ -43,16 +43,21 @@ def test_native_non_finite_rows_are_never_solved_and_leave_the_others_alone(engi
     assert set(every_bad.names) == {"InvalidData"}
 
 
-@pytest.mark.parametrize("lanes", [1, 64])
-def test_native_kernel_refuses_non_finite_rows_itself(lanes):
-    # the compiled kernel is its own boundary (lanes.refill): solve_arrays no longer filters the rows first
+def _kernel_rows(seed, model, B):
+    """A native solver, ``B`` random feasible 3-contact problems, their arrays and cold starts for ``_run``."""
     pytest.importorskip("numba")
-    rng = np.random.default_rng(5)
-    probs = [random_feasible(rng, 3, "soft_linear") for _ in range(70)]
+    rng = np.random.default_rng(seed)
+    probs = [random_feasible(rng, 3, model) for _ in range(B)]
     solver = go.make_solver(probs[0], "native")
     A, b, p = solver.arrays(probs)
     n, m = int(solver.pattern.dims[0]), int(solver.pattern.dims[1])
-    cold = (np.zeros(70, np.bool_), np.zeros((70, n)), np.zeros((70, m)), np.zeros((70, m)))
+    return solver, probs, A, b, p, (np.zeros(B, np.bool_), np.zeros((B, n)), np.zeros((B, m)), np.zeros((B, m)))
+
+
+@pytest.mark.parametrize("lanes", [1, 64])
+def test_native_kernel_refuses_non_finite_rows_itself(lanes):
+    # the compiled kernel is its own boundary (lanes.refill): solve_arrays no longer filters the rows first
+    solver, _, A, b, p, cold = _kernel_rows(5, "soft_linear", 70)
     ref = solver._run(solver._settings, A, b, p, *cold, lanes=lanes)
     A[[0, 5, 69], 2] = [np.nan, np.inf, -np.inf]
     b[7, 1] = np.nan
@@ -83,15 +88,9 @@ def test_native_overflow_inside_the_iteration_is_not_solved():
 @pytest.mark.parametrize("lanes", [1, 64])
 def test_native_kernel_never_calls_an_answer_with_non_finite_numbers_solved(lanes):
     # the one-problem path takes the kernel's "Solved" as it is (lanes.finish checks every number)
-    pytest.importorskip("numba")
-    rng = np.random.default_rng(2)
-    probs = [random_feasible(rng, 3, "point") for _ in range(6)]
-    solver = go.make_solver(probs[0], "native")
-    A, b, p = solver.arrays(probs)
+    solver, probs, A, b, p, cold = _kernel_rows(2, "point", 6)
     b[:3, 0] = [1e308, 1e200, 1e154]  # finite numbers whose iteration overflows
     A[3] *= 1e160
-    n, m = int(solver.pattern.dims[0]), int(solver.pattern.dims[1])
-    cold = (np.zeros(6, np.bool_), np.zeros((6, n)), np.zeros((6, m)), np.zeros((6, m)))
     x, s, z, tau, _, status, _, _ = solver._run(solver._settings, A, b, p, *cold, lanes=lanes)
     finite = np.isfinite(x).all(1) & np.isfinite(s).all(1) & np.isfinite(z).all(1) & np.isfinite(tau) & (tau > 0)
     solved = np.isin(status, (0, 5))
