@@ -83,7 +83,7 @@ def _load(lane, bi, batch, dat, st, reg, it, res):
         Kx[pos_a[k], lane] = a
         r, c = a_rows[k], a_cols[k]
         # a cold start has x = 0 and z = e: the terms a x and a 0 add +-0 and change nothing (the
-        # same bits as adding them, for the finite numbers every caller checks; rz and aty start as
+        # same bits as adding them: refill lets only finite numbers through, and rz and aty start as
         # +0 or non-zero), so they are skipped: a strided read-modify-write each, about 2 % of the kernel
         zr = z[r, lane]
         if warm:

@@ -100,7 +100,7 @@ STATUS_NAMES = (
     "AlmostPrimalInfeasible",
     "AlmostDualInfeasible",
     "InsufficientProgress",
-    "InvalidData",  # a row with NaN or Inf numbers: never sent to the kernel
+    "InvalidData",  # a row with NaN or Inf numbers: refused as the kernel loads it (the numpy engine: before)
 )
 #: status code of a row whose numbers are not all finite
 INVALID_DATA = STATUS_NAMES.index("InvalidData")
