@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 from .jit import hot
+from .scalar import fmax, fmin
 
 # ----------------------------------------------------------------------------------------
 # cone operations on the rows nz..m-1 (zero-cone rows are skipped), lane-wise; ``tmp`` is a
@@ -203,7 +204,7 @@ def step_to_boundary(tag, u, du, nz, nn, soc_start, soc_dim, a, tmp):  # noqa: D
     for i in range(nn):
         for lane in range(L):
             if dn[i, lane] < 0.0:
-                a[lane] = min(a[lane], -un[i, lane] / dn[i, lane])
+                a[lane] = fmin(a[lane], -un[i, lane] / dn[i, lane])
     qa, qb, qc = tmp[0], tmp[1], tmp[2]
     for c in range(soc_start.size):
         r, dd = soc_start[c], soc_dim[c]
@@ -221,14 +222,14 @@ def step_to_boundary(tag, u, du, nz, nn, soc_start, soc_dim, a, tmp):  # noqa: D
         for lane in range(L):
             u0, d0 = uc[0, lane], dc[0, lane]
             b2 = 2.0 * qb[lane]
-            cc = max(qc[lane], 0.0)
+            cc = fmax(qc[lane], 0.0)
             disc = b2 * b2 - 4.0 * qa[lane] * cc
             root = math.inf
             if b2 < 0.0:
                 if disc >= 0.0:
                     root = 2.0 * cc / (-b2 + math.sqrt(disc))
             elif qa[lane] < 0.0:
-                root = (-b2 - math.sqrt(max(disc, 0.0))) / (2.0 * qa[lane])
+                root = (-b2 - math.sqrt(fmax(disc, 0.0))) / (2.0 * qa[lane])
             if d0 < 0.0:  # the head must stay non-negative too (rounding near the apex)
-                root = min(root, -u0 / d0)
-            a[lane] = max(min(a[lane], root), 0.0)
+                root = fmin(root, -u0 / d0)
+            a[lane] = fmax(fmin(a[lane], root), 0.0)

@@ -36,13 +36,14 @@ import sys
 
 import numpy as np
 
-from . import cones, jit, kkt, lanes, layout, ldl, settings
+from . import cones, jit, kkt, lanes, layout, ldl, scalar, settings
 from .cache import key_on_sources
 from .cones import add_e, apply_h, apply_w, circ, inv_circ, nt_scaling, step_to_boundary
 from .jit import bare, entry, inline, inner
 from .kkt import fill_h, refine, refined_solve
 from .lanes import finish, refill, residuals
 from .ldl import ldl_back2, ldl_factor
+from .scalar import fmax, fmin
 from .settings import (
     INSUFF,
     NUMERR,
@@ -187,7 +188,7 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
     nu = nn + nsoc + 1.0  # degree of the cone product plus tau-kappa
     normq = 0.0
     for j in range(n):
-        normq = max(normq, abs(q[j]))
+        normq = fmax(normq, abs(q[j]))
     patf = (nk, Lp, Li, Lx, Di, perm)
     kkt = (n, m, a_rows, a_cols, st.pos_a, Kx, pv, nz, nn, soc_start, soc_dim, w, eta)
     work = (wv, res, corr, kv, nres, prev, tolv, tmp)
@@ -313,9 +314,9 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
                 dkappa[lane] = -(dkap[lane] + kappa[lane] * dtau[lane]) / tau[lane]
                 alpha[lane] = 1.0
                 if dtau[lane] < 0.0:
-                    alpha[lane] = min(1.0, -tau[lane] / dtau[lane])
+                    alpha[lane] = fmin(1.0, -tau[lane] / dtau[lane])
                 if dkappa[lane] < 0.0:
-                    alpha[lane] = min(alpha[lane], -kappa[lane] / dkappa[lane])
+                    alpha[lane] = fmin(alpha[lane], -kappa[lane] / dkappa[lane])
             for j in range(n):
                 for lane in range(L):
                     dx[j, lane] = sol2[j, lane] + dtau[lane] * sol1[j, lane]
@@ -338,7 +339,7 @@ def _iterate(tag, st, batch, settings, out, wk, bl, bb, bi):
                         dsa[r, lane] = ds[r, lane]
                         dza[r, lane] = dz[r, lane]
         for lane in range(L):
-            a = min(1.0, frac * alpha[lane])
+            a = fmin(1.0, frac * alpha[lane])
             good = ok[lane] and math.isfinite(dtau[lane]) and math.isfinite(dkappa[lane]) and math.isfinite(a)
             if owner[lane] < 0:
                 alpha[lane] = 0.0
@@ -373,4 +374,4 @@ _iterate_lanes = inner(_iterate.py_func)
 
 # each cached entry point holds the code of every module above: key its cache on all of them
 for _entry_point in (solve_batch, solve_one):
-    key_on_sources(_entry_point, [sys.modules[__name__], cones, jit, kkt, lanes, layout, ldl, settings])
+    key_on_sources(_entry_point, [sys.modules[__name__], cones, jit, kkt, lanes, layout, ldl, scalar, settings])

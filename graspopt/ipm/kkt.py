@@ -7,6 +7,7 @@ import math
 from .cones import apply_h
 from .jit import hot, inner
 from .ldl import ldl_solve
+from .scalar import fmax
 
 # ----------------------------------------------------------------------------------------
 # KKT assembly, multiply and refined solve
@@ -94,7 +95,7 @@ def refine(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
     for lane in range(L):
         t = 0.0
         for k in range(nk):
-            t = max(t, abs(rhs[k, lane]))
+            t = fmax(t, abs(rhs[k, lane]))
         tol[lane] = ir_abs + ir_rel * t
         prev[lane] = math.inf if need[lane] else -1.0
     for _ in range(ir_max):
@@ -105,7 +106,7 @@ def refine(tag, pat, kkt, rhs, out, work, ir, need):  # noqa: D103
             for lane in range(L):
                 rr = rhs[k, lane] - kv[k, lane]
                 res[k, lane] = rr
-                nres[lane] = max(nres[lane], abs(rr))
+                nres[lane] = fmax(nres[lane], abs(rr))
         more = False
         for lane in range(L):
             # a lane stops when accurate or no longer improving 5x per step (Clarabel's rule)

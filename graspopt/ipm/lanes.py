@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 from .jit import hot
+from .scalar import fmax, fmin
 from .settings import (
     ASOLVED,
     DINF,
@@ -138,18 +139,18 @@ def residuals(tag, st, it, dat, res, nrm):
             rxj = px[j, lane] + aty[j, lane] + qj * tau[lane]
             rx[j, lane] = rxj
             qxv[lane] += qj * x[j, lane]
-            normx[lane] = max(normx[lane], abs(x[j, lane]))
-            nrx[lane] = max(nrx[lane], abs(rxj))
-            npx[lane] = max(npx[lane], abs(px[j, lane]))
-            naty[lane] = max(naty[lane], abs(aty[j, lane]))
+            normx[lane] = fmax(normx[lane], abs(x[j, lane]))
+            nrx[lane] = fmax(nrx[lane], abs(rxj))
+            npx[lane] = fmax(npx[lane], abs(px[j, lane]))
+            naty[lane] = fmax(naty[lane], abs(aty[j, lane]))
     for r in range(m):
         for lane in range(L):
             bzv[lane] += bv[r, lane] * z[r, lane]
-            normz[lane] = max(normz[lane], abs(z[r, lane]))
-            norms[lane] = max(norms[lane], abs(s[r, lane]))
+            normz[lane] = fmax(normz[lane], abs(z[r, lane]))
+            norms[lane] = fmax(norms[lane], abs(s[r, lane]))
             # each row's primal residual relative to its own right-hand side (see finish)
-            nrz[lane] = max(nrz[lane], abs(rz[r, lane]) / max(1.0, abs(bv[r, lane])))
-            nas[lane] = max(nas[lane], abs(rz[r, lane] + bv[r, lane] * tau[lane]))
+            nrz[lane] = fmax(nrz[lane], abs(rz[r, lane]) / fmax(1.0, abs(bv[r, lane])))
+            nas[lane] = fmax(nas[lane], abs(rz[r, lane] + bv[r, lane] * tau[lane]))
     for lane in range(L):
         rtau[lane] = qxv[lane] + bzv[lane] + kappa[lane] + xpx[lane] / tau[lane]
 
@@ -181,12 +182,12 @@ def finish(tag, st, settings, it, dat, res, nrm, ctl, out, normq):
         pcost = (0.5 * xpx[lane] / tl + qx) / tl
         dcost = (-0.5 * xpx[lane] / tl - bz) / tl
         gap_abs = abs(pcost - dcost)
-        gap_rel = gap_abs / max(1.0, min(abs(pcost), abs(dcost)))
+        gap_rel = gap_abs / fmax(1.0, fmin(abs(pcost), abs(dcost)))
         res_p = nrz[lane] / tl
         res_d = nrx[lane] / tl
         kt = kl / tl
-        inf_p = naty[lane] / max(1.0, normz[lane])
-        inf_d = max(npx[lane], nas[lane]) / max(1.0, normx[lane])
+        inf_p = naty[lane] / fmax(1.0, normz[lane])
+        inf_d = fmax(npx[lane], nas[lane]) / fmax(1.0, normx[lane])
         final = iters[lane] >= max_iter or pending[lane] >= 0
         found = -1
         for level in range(2):
@@ -201,7 +202,7 @@ def finish(tag, st, settings, it, dat, res, nrm, ctl, out, normq):
             solved = (
                 (gap_abs < ga or gap_rel < gr)
                 and res_p < fe
-                and res_d < fe * max(1.0, normq + (normx[lane] + normz[lane]) / tl)
+                and res_d < fe * fmax(1.0, normq + (normx[lane] + normz[lane]) / tl)
             )
             if kt <= 1.0 and solved:
                 found = SOLVED
@@ -309,13 +310,13 @@ def refill(tag, st, batch, settings, it, dat, ctl, nxt, res, out):
                 if warm[bi]:  # the previous answer, pushed into the interior
                     lift = 0.0
                     for i in range(nz, nz + nn):
-                        lift = max(lift, shift - v[i, lane])
+                        lift = fmax(lift, shift - v[i, lane])
                     for c in range(nsoc):
                         r0, dd = soc_start[c], soc_dim[c]
                         acc = 0.0
                         for jj in range(r0 + 1, r0 + dd):
                             acc += v[jj, lane] * v[jj, lane]
-                        lift = max(lift, shift - (v[r0, lane] - math.sqrt(acc)))
+                        lift = fmax(lift, shift - (v[r0, lane] - math.sqrt(acc)))
                 else:
                     lift = 1.0
                 for i in range(nz, nz + nn):
