@@ -224,12 +224,15 @@ def step_to_boundary(tag, u, du, nz, nn, soc_start, soc_dim, a, tmp):  # noqa: D
             b2 = 2.0 * qb[lane]
             cc = fmax(qc[lane], 0.0)
             disc = b2 * b2 - 4.0 * qa[lane] * cc
+            # one square root for both branches (where the first takes it, disc >= 0 and the two are
+            # the same number; the lane loop computes both branches, so this saved one per lane and cone)
+            sq = math.sqrt(fmax(disc, 0.0))
             root = math.inf
             if b2 < 0.0:
                 if disc >= 0.0:
-                    root = 2.0 * cc / (-b2 + math.sqrt(disc))
+                    root = 2.0 * cc / (-b2 + sq)
             elif qa[lane] < 0.0:
-                root = (-b2 - math.sqrt(fmax(disc, 0.0))) / (2.0 * qa[lane])
+                root = (-b2 - sq) / (2.0 * qa[lane])
             if d0 < 0.0:  # the head must stay non-negative too (rounding near the apex)
                 root = fmin(root, -u0 / d0)
             a[lane] = fmax(fmin(a[lane], root), 0.0)
