@@ -49,7 +49,7 @@ if TYPE_CHECKING:
 
 __all__ = ["RANK_TOL", "STRICT_FLOOR", "STRICT_RATIO", "UNIQUE_TOL", "differentiable"]
 
-F = NDArray[np.float64]
+F64 = NDArray[np.float64]
 
 #: a pair is degenerate when its smaller (normalised) member is above this times the larger
 STRICT_RATIO = 1e-3
@@ -65,7 +65,7 @@ _CONE_ZERO = 1e-3
 _CHUNK = 256
 
 
-def differentiable(prog: ConicProgram, A_vals: F, b: F, x: F, z: F, p_diag: F) -> NDArray[np.bool_]:
+def differentiable(prog: ConicProgram, A_vals: F64, b: F64, x: F64, z: F64, p_diag: F64) -> NDArray[np.bool_]:
     """Return, per row, whether the envelope gradients are the derivative of the optimal value.
 
     Parameters
@@ -97,7 +97,7 @@ def differentiable(prog: ConicProgram, A_vals: F, b: F, x: F, z: F, p_diag: F) -
     return out
 
 
-def _chunk(prog: ConicProgram, A_vals: F, b: F, x: F, z: F, pd: F) -> NDArray[np.bool_]:
+def _chunk(prog: ConicProgram, A_vals: F64, b: F64, x: F64, z: F64, pd: F64) -> NDArray[np.bool_]:
     B, m, n = x.shape[0], prog.m, prog.n
     ok: NDArray[np.bool_] = np.asarray(
         np.isfinite(A_vals).all(1) & np.isfinite(b).all(1) & np.isfinite(x).all(1) & np.isfinite(z).all(1)
@@ -170,7 +170,7 @@ def _chunk(prog: ConicProgram, A_vals: F, b: F, x: F, z: F, pd: F) -> NDArray[np
     return np.asarray(strict & unique & ok)
 
 
-def _moves_nothing(prog: ConicProgram, E: F, Kd: F, Kp: F, x: F, z: F) -> NDArray[np.bool_]:
+def _moves_nothing(prog: ConicProgram, E: F64, Kd: F64, Kp: F64, x: F64, z: F64) -> NDArray[np.bool_]:
     """Whether the envelope gradients stay put along every optimal direction of ``z`` and ``x``."""
     B, m, n = x.shape[0], prog.m, prog.n
     dz = np.einsum("brm,brk->bmk", E, _left_null(Kd))  # (B, m, k): optimal multipliers' directions
@@ -196,14 +196,14 @@ def _moves_nothing(prog: ConicProgram, E: F, Kd: F, Kp: F, x: F, z: F) -> NDArra
     return np.asarray(move <= UNIQUE_TOL * ref)
 
 
-def _rank(K: F) -> NDArray[np.int64]:
+def _rank(K: F64) -> NDArray[np.int64]:
     """Numerical rank of each (rows, n) matrix, rows and columns equilibrated."""
     sv = np.linalg.svd(_equilibrated(K)[0], compute_uv=False)
     top = sv.max(1, keepdims=True)
     return np.asarray((sv > RANK_TOL * np.where(top > 0, top, 1.0)).sum(1))
 
 
-def _scatters(prog: ConicProgram) -> tuple[F, F]:
+def _scatters(prog: ConicProgram) -> tuple[F64, F64]:
     """Return the 0/1 matrices (nnz, sources * m), (nnz, sources * n) that sum A's entries by (source, row / col)."""
     na, nnz = int(prog.a_src.max()) + 1, prog.rows.size
     sz = np.zeros((nnz, na * prog.m))
@@ -213,17 +213,17 @@ def _scatters(prog: ConicProgram) -> tuple[F, F]:
     return sz, sx
 
 
-def _nonzero(a: F) -> F:
+def _nonzero(a: F64) -> F64:
     return np.where(a > 0, a, 1.0)
 
 
-def _strict_pairs(s: F, z: F) -> NDArray[np.bool_]:
+def _strict_pairs(s: F64, z: F64) -> NDArray[np.bool_]:
     """Every pair of a (B, k) block has one member clearly larger than the other (see STRICT_RATIO)."""
     big, small = np.maximum(np.abs(s), np.abs(z)), np.minimum(np.abs(s), np.abs(z))
     return np.asarray(((big > STRICT_FLOOR) & (small <= STRICT_RATIO * big)).all(1))
 
 
-def _equilibrated(K: F) -> tuple[F, F, F]:
+def _equilibrated(K: F64) -> tuple[F64, F64, F64]:
     """Return ``(D_r K D_c, D_r, D_c)``: columns, then rows scaled to unit size (zero ones kept)."""
     col = np.abs(K).max(1, keepdims=True)
     dc = 1.0 / np.where(col > 0, col, 1.0)
@@ -233,7 +233,7 @@ def _equilibrated(K: F) -> tuple[F, F, F]:
     return K * dr, dr[:, :, 0], dc[:, 0, :]
 
 
-def _left_null(K: F) -> F:
+def _left_null(K: F64) -> F64:
     """Directions ``w`` (B, rows, k) with ``K' w = 0`` on the non-zero rows of ``K`` (zero padding)."""
     Kn, dr, _ = _equilibrated(K)
     U, sv, _ = np.linalg.svd(Kn, full_matrices=True)  # U: (B, rows, rows)
@@ -248,7 +248,7 @@ def _left_null(K: F) -> F:
     return W * dr[:, :, None]  # back to K's rows
 
 
-def _right_null(K: F) -> F:
+def _right_null(K: F64) -> F64:
     """Directions ``v`` (B, n, k) with ``K v = 0`` (zero padding)."""
     Kn, _, dc = _equilibrated(K)
     _, sv, Vt = np.linalg.svd(Kn, full_matrices=False)  # Vt: (B, n, n) (K has at least n rows)

@@ -42,7 +42,7 @@ __all__ = [
     "points_of",
 ]
 
-F = NDArray[np.float64]
+F64 = NDArray[np.float64]
 
 #: Largest mesh (faces) a :class:`MeshSurface` accepts unless its ``max_faces`` says more.
 #: Every surface point casts a ray against every face (numpy, no acceleration structure), and a
@@ -70,11 +70,11 @@ class Surface:
         """Box of the two parameters."""
         raise NotImplementedError
 
-    def point(self, u: F) -> tuple[F, F, F, F]:  # pragma: no cover - abstract
+    def point(self, u: F64) -> tuple[F64, F64, F64, F64]:  # pragma: no cover - abstract
         """``(p (3,), n (3,), dp/du (3, 2), dn/du (3, 2))`` at parameters ``u`` (2,)."""
         raise NotImplementedError
 
-    def points(self, U: F) -> tuple[F, F, F, F]:
+    def points(self, U: F64) -> tuple[F64, F64, F64, F64]:
         """:meth:`point` at many parameters ``U`` (R, 2): ``p, n`` (R, 3) and ``dp/du, dn/du`` (R, 3, 2).
 
         The analytic surfaces compute it vectorised, with the same numbers as :meth:`point`; the
@@ -107,7 +107,7 @@ class CylinderSurface(Surface):
         """Angle in ``[-2 pi, 2 pi]`` (periodic), z within the height."""
         return ((-2 * math.pi, 2 * math.pi), (-0.5 * self.height, 0.5 * self.height))
 
-    def point(self, u: F) -> tuple[F, F, F, F]:
+    def point(self, u: F64) -> tuple[F64, F64, F64, F64]:
         """Point, inward normal and derivatives at ``u = (angle, z)``."""
         a, z = float(u[0]), float(u[1])
         r = 0.5 * self.diameter
@@ -118,7 +118,7 @@ class CylinderSurface(Surface):
         dn = np.array([[s, 0.0], [-c, 0.0], [0.0, 0.0]])
         return p, n, dp, dn
 
-    def points(self, U: F) -> tuple[F, F, F, F]:
+    def points(self, U: F64) -> tuple[F64, F64, F64, F64]:
         """:meth:`point` at many ``U`` (R, 2) at once (see :meth:`Surface.points`)."""
         U = np.asarray(U, dtype=float).reshape(-1, 2)
         return _cylinder_points(np.full(U.shape[0], 0.5 * self.diameter), U)
@@ -141,13 +141,13 @@ class SphereSurface(Surface):
         """Longitude in ``[-2 pi, 2 pi]``, latitude within 80 degrees of the equator."""
         return ((-2 * math.pi, 2 * math.pi), (-math.radians(80), math.radians(80)))
 
-    def point(self, u: F) -> tuple[F, F, F, F]:
+    def point(self, u: F64) -> tuple[F64, F64, F64, F64]:
         """Point, inward normal and derivatives at ``u = (longitude, latitude)``."""
         r = 0.5 * self.diameter
         e, de = _direction(u)
         return r * e, -e, r * de, -de
 
-    def points(self, U: F) -> tuple[F, F, F, F]:
+    def points(self, U: F64) -> tuple[F64, F64, F64, F64]:
         """:meth:`point` at many ``U`` (R, 2) at once (see :meth:`Surface.points`)."""
         U = np.asarray(U, dtype=float).reshape(-1, 2)
         return _sphere_points(np.full(U.shape[0], 0.5 * self.diameter), U)
@@ -157,7 +157,7 @@ class SphereSurface(Surface):
         return f"sphere d = {1e3 * self.diameter:.1f} mm"
 
 
-def _cylinder_points(r: F, U: F) -> tuple[F, F, F, F]:
+def _cylinder_points(r: F64, U: F64) -> tuple[F64, F64, F64, F64]:
     """Cylinder points of radii ``r`` (R,) [m] at ``U`` (R, 2): as :meth:`CylinderSurface.point`, row by row."""
     R = U.shape[0]
     c, s = np.cos(U[:, 0]), np.sin(U[:, 0])
@@ -170,7 +170,7 @@ def _cylinder_points(r: F, U: F) -> tuple[F, F, F, F]:
     return P, N, dP, dN
 
 
-def _sphere_points(r: F, U: F) -> tuple[F, F, F, F]:
+def _sphere_points(r: F64, U: F64) -> tuple[F64, F64, F64, F64]:
     """Sphere points of radii ``r`` (R,) [m] at ``U`` (R, 2): as :meth:`SphereSurface.point`, row by row."""
     ca, sa, cb, sb = np.cos(U[:, 0]), np.sin(U[:, 0]), np.cos(U[:, 1]), np.sin(U[:, 1])
     e = np.stack([cb * ca, cb * sa, sb], -1)
@@ -181,7 +181,7 @@ def _sphere_points(r: F, U: F) -> tuple[F, F, F, F]:
     return r[:, None] * e, -e, r[:, None, None] * de, -de
 
 
-def points_of(surfaces: Sequence[Surface], which: NDArray[np.int64], U: F) -> tuple[F, F, F, F]:
+def points_of(surfaces: Sequence[Surface], which: NDArray[np.int64], U: F64) -> tuple[F64, F64, F64, F64]:
     """Points of many surfaces at once: row ``r`` is ``surfaces[which[r]].point(U[r])``.
 
     ``U`` is (R, 2); returns ``p, n`` (R, 3) and ``dp/du, dn/du`` (R, 3, 2). Cylinders and
@@ -244,7 +244,7 @@ class SuperquadricSurface(Surface):
         """Longitude ``omega`` in ``[-2 pi, 2 pi]``, latitude ``eta`` within 80 degrees of the equator."""
         return ((-2 * math.pi, 2 * math.pi), (-math.radians(80), math.radians(80)))
 
-    def _pn(self, w: float, t: float) -> tuple[F, F]:
+    def _pn(self, w: float, t: float) -> tuple[F64, F64]:
         ct, st, cw, sw = math.cos(t), math.sin(t), math.cos(w), math.sin(w)
         p = np.array(
             [
@@ -262,7 +262,7 @@ class SuperquadricSurface(Surface):
         )
         return p, -g / np.linalg.norm(g)
 
-    def point(self, u: F) -> tuple[F, F, F, F]:
+    def point(self, u: F64) -> tuple[F64, F64, F64, F64]:
         """Point, inward normal and derivatives at ``u = (omega, eta)``."""
         w, t = float(u[0]), float(u[1])
         p, n = self._pn(w, t)
@@ -284,7 +284,7 @@ class SuperquadricSurface(Surface):
         )
 
 
-def _direction(u: F) -> tuple[F, F]:
+def _direction(u: F64) -> tuple[F64, F64]:
     """Return the unit direction at ``u = (longitude, latitude)`` and its derivative (3, 2)."""
     a, b = float(u[0]), float(u[1])
     ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
@@ -293,7 +293,7 @@ def _direction(u: F) -> tuple[F, F]:
     return e, de
 
 
-def _corner_normals(faces: NDArray[np.int64], nrm: F, cos_crease: float) -> F:
+def _corner_normals(faces: NDArray[np.int64], nrm: F64, cos_crease: float) -> F64:
     """Return each face corner's normal (T, 3 corners, 3): the mean of the faces around its vertex within the crease.
 
     ``nrm`` are the faces' unit normals; neighbours count equally (a regular mesh's faces
@@ -345,7 +345,7 @@ class MeshSurface(Surface):
         checked before any work on the mesh.
     """
 
-    vertices: F
+    vertices: F64
     faces: NDArray[np.int64]
     name: str = "mesh"
     crease: float = 30.0
@@ -406,7 +406,7 @@ class MeshSurface(Surface):
         """Longitude in ``[-2 pi, 2 pi]``, latitude within 80 degrees of the equator."""
         return ((-2 * math.pi, 2 * math.pi), (-math.radians(80), math.radians(80)))
 
-    def _hit(self, e: F) -> tuple[float, int]:
+    def _hit(self, e: F64) -> tuple[float, int]:
         """Distance and face where the ray from the centroid along ``e`` leaves the mesh."""
         a, e1, e2, _ = self._tri  # type: ignore[attr-defined]
         h = np.cross(e, e2)
@@ -425,7 +425,7 @@ class MeshSurface(Surface):
         j = int(np.flatnonzero(ok)[np.argmax(t[ok])])
         return float(t[j]), j
 
-    def point(self, u: F) -> tuple[F, F, F, F]:
+    def point(self, u: F64) -> tuple[F64, F64, F64, F64]:
         """Point, inward normal and derivatives at ``u = (longitude, latitude)``."""
         e, de = _direction(u)
         t, j = self._hit(e)

@@ -31,7 +31,7 @@ from .surfaces import Surface
 
 __all__ = ["SynthesisResult", "margin_and_gradient", "random_search", "synthesize"]
 
-F = NDArray[np.float64]
+F64 = NDArray[np.float64]
 #: contact fields a synthesis takes (the same for every contact)
 CONTACT_FIELDS = ("mu", "model", "mu_t", "f_min", "f_max")
 #: score of a placement that cannot hold the load (feasible margins are >= 0, the score is -margin)
@@ -62,7 +62,7 @@ class SynthesisResult:
         With a hand: whether every contact is reachable by its finger within the joint limits.
     """
 
-    params: F
+    params: F64
     problem: GraspProblem
     solution: Solution
     margin: float
@@ -77,14 +77,14 @@ class _Setup:
     surface: Surface
     k: int
     contact: dict[str, Any]
-    load: dict[str, F]
+    load: dict[str, F64]
     budget: float
     hand: Any = None
     reach_weight: float = 10.0
     solvers: dict[Any, Any] = field(default_factory=dict)
     count: int = 0
 
-    def reach_penalty(self, points: list[F]) -> float:
+    def reach_penalty(self, points: list[F64]) -> float:
         """Joint-limit violation [rad] plus distance out of the workspace [m], weighted [N].
 
         Contact ``i`` is finger ``i``'s; each finger's closed-form IK (no clamping) is compared
@@ -107,7 +107,7 @@ class _Setup:
                 pen += 100.0 * float(np.linalg.norm(np.array(q) - t))  # 1 cm out of reach ~ 1 rad
         return self.reach_weight * pen
 
-    def reach_gradient(self, u: F) -> tuple[float, F]:
+    def reach_gradient(self, u: F64) -> tuple[float, F64]:
         """:meth:`reach_penalty` at ``u`` and its gradient (central differences: the IK is cheap)."""
         grad = np.zeros_like(u)
         if self.hand is None:
@@ -123,7 +123,7 @@ class _Setup:
             grad[j] = (self.reach_penalty(up) - self.reach_penalty(dn)) / (2 * h)
         return pen, grad
 
-    def problem(self, u: F) -> tuple[GraspProblem, list[tuple[F, F]]]:
+    def problem(self, u: F64) -> tuple[GraspProblem, list[tuple[F64, F64]]]:
         cs, jac = [], []
         for i in range(self.k):
             p, n, dp, dn = self.surface.point(u[2 * i : 2 * i + 2])
@@ -150,7 +150,7 @@ class _Setup:
         return out
 
 
-def margin_and_gradient(setup: _Setup, u: F) -> tuple[float, F, Solution]:
+def margin_and_gradient(setup: _Setup, u: F64) -> tuple[float, F64, Solution]:
     """Margin [N] at ``u`` (2k,) and its gradient w.r.t. ``u``; NaN margin where infeasible."""
     from .diff import sensitivities
 
@@ -237,7 +237,7 @@ def _progress_bar(progress: bool, starts: int, what: str) -> Any:
     return tqdm(total=starts, desc=f"synthesis on {what}", unit="start", leave=False, file=sys.stderr)
 
 
-def _random_u(rng: np.random.Generator, surface: Surface, k: int) -> F:
+def _random_u(rng: np.random.Generator, surface: Surface, k: int) -> F64:
     (a0, a1), (b0, b1) = surface.bounds()
     u = np.empty(2 * k)
     u[0::2] = rng.uniform(-math.pi, math.pi, k)
@@ -299,7 +299,7 @@ def synthesize(
 
     bar = _progress_bar(progress, starts, surface.describe())
 
-    def fun(u: F) -> tuple[float, F]:
+    def fun(u: F64) -> tuple[float, F64]:
         m, g, _ = margin_and_gradient(setup, u)
         pen, dpen = setup.reach_gradient(u)
         if bar is not None:
@@ -308,7 +308,7 @@ def synthesize(
             return INFEASIBLE_SCORE + pen, dpen
         return -m + pen, -g + dpen
 
-    best: tuple[float, F] | None = None
+    best: tuple[float, F64] | None = None
     finals: list[float] = []
     try:
         for _ in range(starts):
@@ -363,7 +363,7 @@ def random_search(
     t0 = time.perf_counter()
     setup = _setup(surface, n_contacts, load, contact, budget, hand)
     rng = np.random.default_rng(seed)
-    best: tuple[float, F] | None = None
+    best: tuple[float, F64] | None = None
     while (time.perf_counter() - t0 < seconds or best is None) and setup.count < max_evaluations:
         u = _random_u(rng, surface, n_contacts)
         if hand is not None and setup.reach_gradient(u)[0] > 0.0:

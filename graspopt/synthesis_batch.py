@@ -36,7 +36,7 @@ from .synthesis import INFEASIBLE_SCORE, SynthesisResult, _random_u, _Setup, _se
 
 __all__ = ["synthesize_many"]
 
-F = NDArray[np.float64]
+F64 = NDArray[np.float64]
 #: L-BFGS memory (pairs kept per row)
 MEMORY = 10
 #: stop when the projected gradient's largest component is below this [N per parameter unit]
@@ -74,13 +74,13 @@ class _Rows:
         }
         self.count = np.zeros(len(setups), np.int64)
 
-    def geometry(self, obj: NDArray[np.int64], U: F) -> tuple[F, F, F, F]:
+    def geometry(self, obj: NDArray[np.int64], U: F64) -> tuple[F64, F64, F64, F64]:
         """Points, normals (R, k, 3) and their derivatives (R, k, 3, 2) of rows ``obj``, ``U`` (R, 2k)."""
         R, k = U.shape[0], self.k
         p, n, dp, dn = points_of(self.surfaces, np.repeat(obj, k), U.reshape(-1, 2))
         return p.reshape(R, k, 3), n.reshape(R, k, 3), dp.reshape(R, k, 3, 2), dn.reshape(R, k, 3, 2)
 
-    def batch(self, obj: NDArray[np.int64], P: F, N: F) -> Any:
+    def batch(self, obj: NDArray[np.int64], P: F64, N: F64) -> Any:
         """Return the GraspBatch of rows ``obj`` with contacts ``P``, ``N``."""
         from .batch import GraspBatch
 
@@ -91,7 +91,7 @@ class _Rows:
             m_ext=self.loads["m_ext"][obj], objective=self.objective,
         )  # fmt: skip
 
-    def __call__(self, obj: NDArray[np.int64], U: F, gradient: bool = True) -> tuple[F, F, NDArray[np.bool_]]:
+    def __call__(self, obj: NDArray[np.int64], U: F64, gradient: bool = True) -> tuple[F64, F64, NDArray[np.bool_]]:
         """Score (R,), its gradient (R, 2k) and the feasible rows (R,) of rows ``obj`` at ``U``.
 
         The score is minus the margin [N] plus the reach penalty, and ``INFEASIBLE_SCORE`` plus the
@@ -222,7 +222,7 @@ def synthesize_many(
 
     # feasible starts, in rounds of one batch
     rngs = [np.random.default_rng((int(seed), i)) for i in range(n_obj)]
-    found: list[list[F]] = [[] for _ in range(n_obj)]
+    found: list[list[F64]] = [[] for _ in range(n_obj)]
     for _ in range(START_ROUNDS):
         need = [(i, starts - len(found[i])) for i in range(n_obj) if len(found[i]) < starts]
         if not need:
@@ -271,8 +271,8 @@ def synthesize_many(
 
 
 def _climb(
-    rows: _Rows, obj: NDArray[np.int64], x: F, f: F, g: F, lo: F, hi: F, max_iter: int, progress: bool
-) -> tuple[F, F]:
+    rows: _Rows, obj: NDArray[np.int64], x: F64, f: F64, g: F64, lo: F64, hi: F64, max_iter: int, progress: bool
+) -> tuple[F64, F64]:
     """Projected L-BFGS on every row at once; returns the final parameters (R, n) and scores (R,)."""
     R, n = x.shape
     S = np.zeros((R, MEMORY, n))
@@ -340,12 +340,12 @@ def _climb(
     return x, f
 
 
-def _steepest(g: F) -> F:
+def _steepest(g: F64) -> F64:
     """Step along -g, scaled so that no parameter moves more than :data:`FIRST_STEP`."""
     return -g * (FIRST_STEP / np.maximum(np.abs(g).max(1), 1e-300))[:, None]
 
 
-def _direction(g: F, S: F, Y: F, rho: F, stored: NDArray[np.int64]) -> F:
+def _direction(g: F64, S: F64, Y: F64, rho: F64, stored: NDArray[np.int64]) -> F64:
     """Return the L-BFGS direction ``-H g`` of each row (two-loop recursion, vectorised over rows)."""
     q = g.copy()
     m = S.shape[1]
@@ -370,8 +370,17 @@ def _direction(g: F, S: F, Y: F, rho: F, stored: NDArray[np.int64]) -> F:
 
 
 def _line_search(
-    rows: _Rows, obj: NDArray[np.int64], act: NDArray[np.int64], x: F, f: F, g: F, d: F, lo: F, hi: F, t0: F
-) -> tuple[F, F, F, NDArray[np.bool_], F]:
+    rows: _Rows,
+    obj: NDArray[np.int64],
+    act: NDArray[np.int64],
+    x: F64,
+    f: F64,
+    g: F64,
+    d: F64,
+    lo: F64,
+    hi: F64,
+    t0: F64,
+) -> tuple[F64, F64, F64, NDArray[np.bool_], F64]:
     """Backtracking Armijo search along the projected path of the rows ``act``, all evaluated together.
 
     The first round tries one step length per row; each later round tries :data:`TRIES` at once

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING
 
 from cpg.scalar import two_neuron_step
 from graspopt.hand.finger import finger_fk, finger_ik, finger_plane_on_cylinder
@@ -45,6 +45,15 @@ from graspopt.hand.finger import finger_fk, finger_ik, finger_plane_on_cylinder
 from ._jit import kernel, python_copy
 from .plants.kinematic import kinematic_step
 from .plants.output import TickInput
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
+    from .plants.kinematic import KinematicState
+    from .state import F64, ControlState, HandConsts, OscillatorConsts, Recorder, TickSettings
+
+    BoolArray = NDArray[np.bool_]
 
 FREE, APPROACH, ROTATE, RELEASE, BACK = 0, 1, 2, 3, 4
 
@@ -56,7 +65,7 @@ _kinematic_step = kernel(kinematic_step)
 
 
 @kernel
-def solve_ik(hand: Any, targets: Any, q: Any, limited: Any, slide: bool) -> None:
+def solve_ik(hand: HandConsts, targets: F64, q: F64, limited: BoolArray, slide: bool) -> None:
     """Joint angles ``q`` (F, 3) for ``targets`` (F, 3) [m], clamped to the limits.
 
     ``limited[i]`` is set when finger ``i``'s target was out of reach or clamped. With ``slide``
@@ -85,7 +94,7 @@ def solve_ik(hand: Any, targets: Any, q: Any, limited: Any, slide: bool) -> None
 
 
 @kernel
-def solve_fk(hand: Any, q: Any, tips: Any) -> None:
+def solve_fk(hand: HandConsts, q: F64, tips: F64) -> None:
     """Fingertip positions ``tips`` (F, 3) [m] for joint angles ``q`` (F, 3) [rad]."""
     for i in range(q.shape[0]):
         x, y, z = _fk(hand.bases[i], hand.frames[i], hand.lengths, q[i, 0], q[i, 1], q[i, 2])
@@ -95,7 +104,7 @@ def solve_fk(hand: Any, q: Any, tips: Any) -> None:
 
 
 @kernel
-def initial_posture(hand: Any, c: Any, q: Any, tips: Any) -> None:
+def initial_posture(hand: HandConsts, c: TickSettings, q: F64, tips: F64) -> None:
     """Compute the FREE posture: each tip ``approach_distance`` outside the surface on its base's radial line."""
     F = q.shape[0]
     targets = tips  # reused as the target buffer, then overwritten by the FK
@@ -111,7 +120,7 @@ def initial_posture(hand: Any, c: Any, q: Any, tips: Any) -> None:
 
 
 @kernel
-def _start_phase(st: Any, hand: Any, k: int, phase: int, t: float) -> None:
+def _start_phase(st: ControlState, hand: HandConsts, k: int, phase: int, t: float) -> None:
     """Group ``k`` starts ``phase`` at ``t`` from where its tips are."""
     st.phase[k] = phase
     st.t_phase[k] = t
@@ -125,7 +134,7 @@ def _start_phase(st: Any, hand: Any, k: int, phase: int, t: float) -> None:
 
 
 @kernel
-def apply_triggers(t: float, st: Any, hand: Any) -> None:
+def apply_triggers(t: float, st: ControlState, hand: HandConsts) -> None:
     """Motion triggers seen since the last tick: u rising through 0 = contact, falling = return."""
     for k in range(2):
         a, b = st.prev_u[k], st.u[k]
@@ -140,7 +149,7 @@ def apply_triggers(t: float, st: Any, hand: Any) -> None:
 
 
 @kernel
-def _straight_move(t: float, st: Any, hand: Any, c: Any, k: int) -> bool:
+def _straight_move(t: float, st: ControlState, hand: HandConsts, c: TickSettings, k: int) -> bool:
     """APPROACH / RELEASE targets of group ``k``: a straight line at the phase's speed; True when arrived."""
     ph = st.phase[k]
     rad = c.radius if ph == APPROACH else c.radius + c.approach_distance
@@ -167,7 +176,7 @@ def _straight_move(t: float, st: Any, hand: Any, c: Any, k: int) -> bool:
 
 
 @kernel
-def _back_move(t: float, st: Any, hand: Any, c: Any, k: int) -> None:
+def _back_move(t: float, st: ControlState, hand: HandConsts, c: TickSettings, k: int) -> None:
     """BACK: cosine-profile joint move of group ``k`` to the initial posture; FREE when there."""
     F = st.q.shape[0]
     span = 0.0
@@ -187,7 +196,7 @@ def _back_move(t: float, st: Any, hand: Any, c: Any, k: int) -> None:
 
 
 @kernel
-def plan(t: float, st: Any, hand: Any, c: Any) -> None:
+def plan(t: float, st: ControlState, hand: HandConsts, c: TickSettings) -> None:
     """Phase machines, Eq 11 targets and the joint angles and tips of tick ``t``."""
     F = st.q.shape[0]
     for k in range(2):
@@ -240,7 +249,7 @@ def plan(t: float, st: Any, hand: Any, c: Any) -> None:
 
 
 @kernel
-def feedback(st: Any, hand: Any, c: Any) -> None:
+def feedback(st: ControlState, hand: HandConsts, c: TickSettings) -> None:
     """Eqs 4-7: ``S_k = k_s * max(0, min margin)`` over group ``k``'s fingers (or by role).
 
     The margins come from the commanded or, with ``c.measured``, the measured joint angles.
@@ -266,7 +275,7 @@ def feedback(st: Any, hand: Any, c: Any) -> None:
 
 
 @kernel
-def omega_command(st: Any, hand: Any, c: Any) -> None:
+def omega_command(st: ControlState, hand: HandConsts, c: TickSettings) -> None:
     """Eq 12: ``w_cmd = k_w * max(y_g)`` over the groups in ROTATE (0 if none, or held); sets ``hold``."""
     wc = 0.0
     holding = False
@@ -282,7 +291,7 @@ def omega_command(st: Any, hand: Any, c: Any) -> None:
 
 
 @kernel
-def reflexes(st: Any, hand: Any, c: Any, out: Any) -> None:
+def reflexes(st: ControlState, hand: HandConsts, c: TickSettings, out: TickInput) -> None:
     """Run the slip reflex and the contact response (docs/paper_readings.md §5c) on what the hand senses.
 
     ``out`` is the plant's output (:func:`after_plant`). A holding finger is *settled* once it
@@ -343,7 +352,7 @@ def reflexes(st: Any, hand: Any, c: Any, out: Any) -> None:
 
 
 @kernel
-def control_tick(t: float, st: Any, hand: Any, c: Any) -> None:
+def control_tick(t: float, st: ControlState, hand: HandConsts, c: TickSettings) -> None:
     """Everything before the plant: triggers, phases, targets, IK/FK, feedback, Eq 12."""
     apply_triggers(t, st, hand)
     plan(t, st, hand, c)
@@ -352,13 +361,13 @@ def control_tick(t: float, st: Any, hand: Any, c: Any) -> None:
 
 
 @kernel
-def measure(st: Any, hand: Any, positions: Any) -> None:
+def measure(st: ControlState, hand: HandConsts, positions: F64) -> None:
     """Measured joint angles: the IK (clamped, no slide) of the plant's actual fingertips (F, 3)."""
     solve_ik(hand, positions, st.q_measured, st.lim_work, False)
 
 
 @kernel
-def cpg_step(st: Any, osc: Any) -> None:
+def cpg_step(st: ControlState, osc: OscillatorConsts) -> None:
     """Advance the CPG over one control tick with this tick's feedback S; update y."""
     x0, x1, z0, z1 = st.u[0], st.u[1], st.v[0], st.v[1]
     c0 = osc.u0 + st.S[0]
@@ -374,7 +383,7 @@ def cpg_step(st: Any, osc: Any) -> None:
 
 
 @kernel
-def record(k: int, st: Any, rec: Any, out: Any) -> None:
+def record(k: int, st: ControlState, rec: Recorder, out: TickInput) -> None:
     """Write tick ``k`` of the controller and the plant output ``out`` (see :func:`after_plant`)."""
     angle, omega, contact, fn, ft, slip, ok = (
         out.angle,
@@ -408,7 +417,9 @@ def record(k: int, st: Any, rec: Any, out: Any) -> None:
 
 
 @kernel
-def finish_tick(k: int, st: Any, c: Any, osc: Any, rec: Any, out: Any) -> None:
+def finish_tick(
+    k: int, st: ControlState, c: TickSettings, osc: OscillatorConsts, rec: Recorder, out: TickInput
+) -> None:
     """CPG step (unless the contact response holds it), recording (tick ``k >= 0``), Eq 12 integration."""
     if not (c.contact_response and st.paused[0]):
         cpg_step(st, osc)
@@ -422,7 +433,9 @@ def finish_tick(k: int, st: Any, c: Any, osc: Any, rec: Any, out: Any) -> None:
 
 
 @kernel
-def after_plant(k: int, st: Any, hand: Any, c: Any, osc: Any, rec: Any, out: Any) -> None:
+def after_plant(
+    k: int, st: ControlState, hand: HandConsts, c: TickSettings, osc: OscillatorConsts, rec: Recorder, out: TickInput
+) -> None:
     """Everything after the plant: measured angles, CPG step, recording (tick ``k >= 0``), Eq 12 integration.
 
     ``out`` is the plant's :class:`~sim2d.plants.TickInput` (read by name).
@@ -433,7 +446,15 @@ def after_plant(k: int, st: Any, hand: Any, c: Any, osc: Any, rec: Any, out: Any
 
 
 @kernel
-def run_kinematic(n_warm: int, st: Any, hand: Any, c: Any, osc: Any, rec: Any, plant: Any) -> None:
+def run_kinematic(
+    n_warm: int,
+    st: ControlState,
+    hand: HandConsts,
+    c: TickSettings,
+    osc: OscillatorConsts,
+    rec: Recorder,
+    plant: KinematicState,
+) -> None:
     """Run the whole episode with the kinematic plant: ``n_warm`` ticks, then ``len(rec.omega)`` recorded ones."""
     n_rec = rec.omega.shape[0]
     for n in range(n_warm + n_rec):

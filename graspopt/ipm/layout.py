@@ -25,7 +25,7 @@ __all__ = [
     "structure_of", "work_sizes",
 ]  # fmt: skip
 
-F = NDArray[np.float64]
+F64 = NDArray[np.float64]
 I = NDArray[np.int64]  # noqa: E741
 U = NDArray[np.uint64]
 
@@ -43,11 +43,11 @@ class Structure(NamedTuple):
     soc_dim: I
     a_rows: U  #: COO rows of A
     a_cols: U  #: COO columns of A
-    q: F  #: (n,) linear cost
+    q: F64  #: (n,) linear cost
     Kp: U
     Ki: U
     perm: U
-    sign: F
+    sign: F64
     pos_a: U
     pos_diag: U
     pos_soc: U
@@ -71,7 +71,7 @@ class Packed(NamedTuple):
     cut: I  #: (38,) start and stop of each field in its array
     ints: I  #: the int64 fields, end to end
     uints: U  #: the uint64 fields
-    floats: F  #: the float64 fields
+    floats: F64  #: the float64 fields
 
 
 def pack(st: Structure) -> Packed:
@@ -96,26 +96,26 @@ def pack(st: Structure) -> Packed:
 class Batch(NamedTuple):
     """Numbers of ``B`` problems: A values (B, nnz), b (B, m), P diagonal (B, n), warm starts."""
 
-    A_vals: F
-    B_vals: F
-    P_vals: F
+    A_vals: F64
+    B_vals: F64
+    P_vals: F64
     warm: NDArray[np.bool_]  #: (B,) start from X0, S0, Z0
-    X0: F  #: (B, n)
-    S0: F  #: (B, m)
-    Z0: F  #: (B, m)
+    X0: F64  #: (B, n)
+    S0: F64  #: (B, m)
+    Z0: F64  #: (B, m)
 
 
 class Output(NamedTuple):
     """What the engines write for each problem (unscaled homogeneous-embedding iterates)."""
 
-    X: F  #: (B, n)
-    S: F  #: (B, m)
-    Z: F  #: (B, m)
-    TAU: F  #: (B,)
-    KAPPA: F  #: (B,)
+    X: F64  #: (B, n)
+    S: F64  #: (B, m)
+    Z: F64  #: (B, m)
+    TAU: F64  #: (B,)
+    KAPPA: F64  #: (B,)
     STATUS: I  #: (B,) codes of :data:`~graspopt.ipm.settings.STATUS_NAMES`
     ITERS: I  #: (B,)
-    INFO: F  #: (B, 5) primal cost, dual cost, gap, primal residual (rows relative to max(1, |b_i|)), dual residual
+    INFO: F64  #: (B, 5) primal cost, dual cost, gap, primal residual (rows relative to max(1, |b_i|)), dual residual
 
 
 def structure_of(pat: KKTPattern) -> Structure:
@@ -139,7 +139,7 @@ def new_output(B: int, n: int, m: int) -> Output:
     )  # fmt: skip
 
 
-def new_output_one(n: int, m: int) -> tuple[Output, F]:
+def new_output_one(n: int, m: int) -> tuple[Output, F64]:
     """:func:`new_output` of one problem in two allocations (not eight; the one-problem path).
 
     Returns the outputs and the view of ``[x | s | z]`` (adjacent in one buffer). Every view is
@@ -181,7 +181,7 @@ class Work(NamedTuple):
     """
 
     cut: I  #: (36,) bounds of each work array's rows in ``floats`` (:func:`work_sizes` order)
-    floats: F  #: (rows, 1) the work arrays and the scalars' rows, end to end
+    floats: F64  #: (rows, 1) the work arrays and the scalars' rows, end to end
     flags: NDArray[np.bool_]  #: (3, 1)
     ints: I  #: (3, 1)
 

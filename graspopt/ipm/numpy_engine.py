@@ -19,7 +19,7 @@ from .symbolic import KKTPattern
 
 __all__ = ["solve_batch"]
 
-F = NDArray[np.float64]
+F64 = NDArray[np.float64]
 
 
 class _Cones:
@@ -36,7 +36,7 @@ class _Cones:
         self.heads = np.array(pat.soc_start, np.int64)
         self.degree = nn + len(pat.soc_start)
 
-    def margin(self, v: F) -> F:
+    def margin(self, v: F64) -> F64:
         """Smallest 'eigenvalue' per problem, shape (B,)."""
         out = np.full(v.shape[0], np.inf)
         if self.nn.size:
@@ -46,12 +46,12 @@ class _Cones:
             out = np.minimum(out, (c[..., 0] - np.linalg.norm(c[..., 1:], axis=-1)).min(axis=1))
         return out
 
-    def add_e(self, v: F, a: F) -> None:
+    def add_e(self, v: F64, a: F64) -> None:
         """V += a e per problem."""
         v[:, self.nn] += a[:, None]
         v[:, self.heads] += a[:, None]
 
-    def scaling(self, s: F, z: F) -> tuple[F, list[tuple[F, F]], F, NDArray[np.bool_]]:
+    def scaling(self, s: F64, z: F64) -> tuple[F64, list[tuple[F64, F64]], F64, NDArray[np.bool_]]:
         """NT scaling: ``(w_nn, [(w_bar, eta) per group], lam, interior)``."""
         with np.errstate(all="ignore"):
             ok = np.ones(s.shape[0], bool)
@@ -74,7 +74,7 @@ class _Cones:
             lam = self.apply_w(wn, soc, z, inverse=False)
         return wn, soc, lam, ok
 
-    def apply_w(self, wn: F, soc: list[tuple[F, F]], v: F, inverse: bool) -> F:
+    def apply_w(self, wn: F64, soc: list[tuple[F64, F64]], v: F64, inverse: bool) -> F64:
         """W v (or W^-1 v) on the cone rows, 0 on the zero-cone rows."""
         out = np.zeros_like(v)
         out[:, self.nn] = v[:, self.nn] / wn if inverse else v[:, self.nn] * wn
@@ -89,7 +89,7 @@ class _Cones:
             out[:, g] = np.concatenate([head[..., None], tail], axis=-1)
         return out
 
-    def h_blocks(self, wn: F, soc: list[tuple[F, F]]) -> list[F]:
+    def h_blocks(self, wn: F64, soc: list[tuple[F64, F64]]) -> list[F64]:
         """Dense H blocks per group, shape (B, k, d, d)."""
         out = []
         for wb, eta in soc:
@@ -98,7 +98,7 @@ class _Cones:
             out.append((eta**2)[..., None, None] * (2 * wb[..., :, None] * wb[..., None, :] - J))
         return out
 
-    def full(self, wn: F, hb: list[F]) -> F:
+    def full(self, wn: F64, hb: list[F64]) -> F64:
         """H as a dense (B, m, m) matrix (zero on the zero-cone rows)."""
         H = np.zeros((wn.shape[0], self.m, self.m))
         H[:, self.nn, self.nn] = wn * wn
@@ -106,7 +106,7 @@ class _Cones:
             H[:, g[:, :, None], g[:, None, :]] = blk
         return H
 
-    def apply_h(self, wn: F, hb: list[F], v: F) -> F:
+    def apply_h(self, wn: F64, hb: list[F64], v: F64) -> F64:
         """H v on the cone rows, 0 on the zero-cone rows."""
         out = np.zeros_like(v)
         out[:, self.nn] = wn * wn * v[:, self.nn]
@@ -114,7 +114,7 @@ class _Cones:
             out[:, g] = np.einsum("bkij,bkj->bki", H, v[:, g])
         return out
 
-    def circ(self, u: F, v: F) -> F:
+    def circ(self, u: F64, v: F64) -> F64:
         """Jordan product."""
         out = np.zeros_like(u)
         out[:, self.nn] = u[:, self.nn] * v[:, self.nn]
@@ -125,7 +125,7 @@ class _Cones:
             )
         return out
 
-    def inv_circ(self, lam: F, v: F) -> F:
+    def inv_circ(self, lam: F64, v: F64) -> F64:
         """Solve lam o out = v for out (Jordan product)."""
         out = np.zeros_like(v)
         out[:, self.nn] = v[:, self.nn] / lam[:, self.nn]
@@ -136,7 +136,7 @@ class _Cones:
             out[:, g] = np.concatenate([o0[..., None], (vc[..., 1:] - o0[..., None] * l1) / l0[..., None]], axis=-1)
         return out
 
-    def step(self, u: F, du: F, a: F) -> F:
+    def step(self, u: F64, du: F64, a: F64) -> F64:
         """Largest step <= a keeping u + a du in the cones, per problem."""
         with np.errstate(all="ignore"):
             un, dn = u[:, self.nn], du[:, self.nn]
@@ -159,7 +159,7 @@ class _Cones:
         return np.maximum(a, 0.0)
 
 
-def solve_batch(pat: KKTPattern, batch: Batch, settings: F, out: Output) -> None:
+def solve_batch(pat: KKTPattern, batch: Batch, settings: F64, out: Output) -> None:
     """Solve a batch; same arguments and outputs as the compiled kernel (``out`` filled in place)."""
     A_vals, B_vals, P_vals, warm, X0, S0, Z0 = batch
     X, S, Z, TAU, KAPPA, STATUS, ITERS, INFO = out
@@ -183,10 +183,10 @@ def solve_batch(pat: KKTPattern, batch: Batch, settings: F, out: Output) -> None
     diag = np.arange(nk)
     dreg = np.r_[np.full(n, reg), np.full(m, -reg)]
 
-    def mv(M: F, v: F) -> F:
+    def mv(M: F64, v: F64) -> F64:
         return np.matmul(M, v[..., None])[..., 0]
 
-    def factor(H: F) -> tuple[F, F]:
+    def factor(H: F64) -> tuple[F64, F64]:
         """``(K, inverse of K + reg diag(I, -I))`` for dense H (B, m, m), by LAPACK."""
         K = K0.copy()
         K[:, n:, n:] = -H
@@ -196,7 +196,7 @@ def solve_batch(pat: KKTPattern, batch: Batch, settings: F, out: Output) -> None
         R[~active] = np.eye(nk)  # frozen problems: keep LAPACK away from their numbers
         return K, np.linalg.inv(R)
 
-    def solve(fac: tuple[F, F], rhs: F) -> F:
+    def solve(fac: tuple[F64, F64], rhs: F64) -> F64:
         K, Rinv = fac
         out = mv(Rinv, rhs)
         for _ in range(

@@ -10,7 +10,7 @@ closed loop (:func:`sim2d.tick.run_kinematic`) compiles it.
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,7 +37,9 @@ def new_kinematic_state(tips: NDArray[np.float64]) -> KinematicState:
     return KinematicState(np.zeros(1), np.array(tips, dtype=float), np.zeros(F), np.full(F, np.nan), np.full(F, np.nan))
 
 
-def kinematic_step(plant: Any, tips: Any, hold: Any, omega_cmd: float, dt: float) -> float:
+def kinematic_step(
+    plant: KinematicState, tips: NDArray[np.float64], hold: NDArray[np.bool_], omega_cmd: float, dt: float
+) -> float:
     """Turn the object by ``omega_cmd * dt`` [rad] if any finger holds it; returns the actual omega [rad/s].
 
     Slip of a holding finger: the speed of its tip (this tick's ``tips`` against the last
