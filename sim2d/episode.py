@@ -346,7 +346,12 @@ class _Extras:
 
 
 def _run_with_plant(ctl: Controller, n_warm: int, K: int) -> Episode:
-    """Run the closed loop around a physics plant: the tick's two halves around ``plant.step``."""
+    """Run the closed loop around a physics plant: the tick's two halves around ``plant.step``.
+
+    The halves are :class:`Controller`'s (``control`` / ``advance``), called through numba's entry
+    points typed once (:func:`~sim2d._jit.fast_entry`): the built-in plants' outputs have fixed
+    types, so the dispatcher's per-call check is skipped (docs/architecture.md, "cpg and sim2d").
+    """
     sc = ctl.scenario
     plant = make_plant(sc)
     rec = new_recorder(K, ctl.n_fingers)
