@@ -10,10 +10,11 @@ Loop order: the batch is cut into chunks of :data:`CHUNK` networks copied to loc
 within a chunk, time runs in the outer loop and the batch in the inner loop, a straight,
 branch-free pass over contiguous memory that LLVM vectorises.
 
-On CPUs with AVX-512, LLVM's default tuning prefers 256-bit vectors; importing this module
-lifts that preference for numba (the batched kernels are wide, regular loops) unless numba
-was already configured through ``NUMBA_CPU_FEATURES`` or ``CPG_NUMBA_KEEP_TUNING=1`` is set.
-It only takes effect if nothing was compiled by numba earlier in the process.
+On CPUs with AVX-512, LLVM's default tuning prefers 256-bit vectors. ``CPG_NUMBA_WIDE_VECTORS=1``
+lifts that preference (the batched kernels are wide, regular loops). It is opt-in because
+numba has one code generator per process: the setting (``numba.config.CPU_FEATURES``) changes
+every kernel compiled after it, other packages' too, and only takes effect if nothing was
+compiled earlier in the process; it is ignored when ``NUMBA_CPU_FEATURES`` is already set.
 
 This module imports numba at import time; import it only through :mod:`cpg.integrate`.
 """
@@ -32,8 +33,14 @@ from ._numba_cache import cache_option
 _cfg: Any = _cfg_mod
 
 
+#: the environment switch that lifts LLVM's 256-bit preference for the whole process (opt-in)
+WIDE_VECTORS = "CPG_NUMBA_WIDE_VECTORS"
+
+
 def _tune_vector_width() -> None:
-    if os.environ.get("CPG_NUMBA_KEEP_TUNING") or _cfg.CPU_FEATURES is not None:
+    if os.environ.get(WIDE_VECTORS, "").strip().lower() not in ("1", "true", "yes", "on"):
+        return
+    if _cfg.CPU_FEATURES is not None:
         return
     try:
         import llvmlite.binding as ll

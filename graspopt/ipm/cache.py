@@ -121,8 +121,8 @@ def in_numba_cache(disp: Any, match: Any = None) -> bool:
     ``match(signature)`` narrows it to some signatures (all by default). The target is the
     codegen's own ``magic_tuple()`` (triple, CPU name, feature string), the key numba's cache
     itself uses: read from the dispatcher's target context, which exists as soon as a function
-    is decorated (``numba.config.CPU_FEATURES`` changed afterwards, as :mod:`cpg` does to lift
-    the 256-bit preference, no longer moves it: reading the config made this check say "not
+    is decorated (``numba.config.CPU_FEATURES`` changed afterwards, as :mod:`cpg` does with
+    ``CPG_NUMBA_WIDE_VECTORS=1``, no longer moves it: reading the config made this check say "not
     cached" after ``import cpg``, and print a false "compiling" line).
     """
     try:

@@ -50,11 +50,12 @@ def test_first_solve_on_an_empty_cache_does_not_wait_for_numba(tmp_path):
     assert out == ["True", "native"] and "compiling" not in err
     out, err = probe(env)  # cached: auto uses it
     assert out == ["True", "native"] and "compiling" not in err
-    # numba's codegen is fixed by the first decorated function; cpg then changes numba's config
-    # (CPU features): the cached kernel is still this codegen's, and found as such
+    # numba's codegen is fixed by the first decorated function; cpg (asked to) then changes numba's
+    # config (CPU features): the cached kernel is still this codegen's, and found as such
     late = "import numba; numba.njit(lambda v: v); import cpg._kernels; from graspopt.backends import native; "
+    wide = dict(env, CPG_NUMBA_WIDE_VECTORS="1")
     r = subprocess.run(
-        [sys.executable, "-c", late + "print(native.kernel_ready(1))"], capture_output=True, text=True, env=env
+        [sys.executable, "-c", late + "print(native.kernel_ready(1))"], capture_output=True, text=True, env=wide
     )
     assert r.stdout.split() == ["True"], r.stderr
 

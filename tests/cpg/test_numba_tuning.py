@@ -1,0 +1,33 @@
+"""Importing cpg leaves numba's process-wide code generation alone unless asked (CPG_NUMBA_WIDE_VECTORS)."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("numba")
+
+PROBE = "import numba.core.config as c; import cpg._kernels; print(c.CPU_FEATURES)"
+
+
+def _features(**env: str) -> str:
+    base = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CPU_FEATURES", "CPG_NUMBA_WIDE_VECTORS")}
+    r = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, env={**base, **env}, timeout=120)
+    assert r.returncode == 0, r.stderr
+    return r.stdout.strip()
+
+
+def test_import_changes_no_numba_setting_by_default():
+    assert _features() == "None"
+    assert _features(CPG_NUMBA_WIDE_VECTORS="0") == "None"
+
+
+def test_the_switch_lifts_the_256_bit_preference_on_avx512():
+    import llvmlite.binding as ll
+
+    wide = _features(CPG_NUMBA_WIDE_VECTORS="1")
+    if "+avx512f" in ll.get_host_cpu_features().flatten().split(","):
+        assert wide.endswith(",-prefer-256-bit") and "+avx512f" in wide
+    else:
+        assert wide == "None"  # nothing to lift
