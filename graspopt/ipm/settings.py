@@ -21,7 +21,7 @@ __all__ = [
 #: LLVM fast-math flags: fused multiply-add only. Reassociation would let a kernel compiled in
 #: the process round differently from the same kernel loaded from numba's cache (a fresh entry
 #: point calls its callees' code, a cached one their copies optimised again inside it), which
-#: tests/reliability/test_bit_identity.py forbids; contraction is deterministic, and the lane
+#: tests/reliability/test_no_numba_cache.py forbids; contraction is deterministic, and the lane
 #: loops are element-wise, so nothing needs reassociating to vectorise. No "nnan"/"ninf": the
 #: infinity and NaN checks keep their meaning.
 FASTMATH = {"contract"}

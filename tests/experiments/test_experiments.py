@@ -23,11 +23,11 @@ def run(args, **kw):
     )
 
 
-@pytest.mark.heavy(30)  # compiles the tick into its own empty cache
+@pytest.mark.heavy(20)  # three sweeps, one on dask
 def test_tiny_sweep_local_and_dask(tmp_path):
-    # the first run compiles every kernel into an empty cache (2 fresh worker processes), the
-    # others load them: fresh vs cached, 2 vs 1 workers and processes vs dask, all bit-identical
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
+    # 2 vs 1 workers and processes vs dask, all bit-identical (fresh-compiled vs cached kernels:
+    # tests/reliability/test_no_numba_cache.py)
+    env = dict(os.environ)
     a = run([*GRID, "--out", str(tmp_path / "a"), "--workers", "2", "--chunk", "1"], env=env)
     assert a.returncode == 0, a.stderr
     from sim2d import sweep

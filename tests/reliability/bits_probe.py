@@ -1,7 +1,10 @@
-"""Run a fixed set of compiled computations and print one SHA-256 per result (used by a test).
+"""A fixed set of compiled computations, one SHA-256 per result (used by test_no_numba_cache.py).
 
-Run as a script in a subprocess; the test runs it twice with one fresh NUMBA_CACHE_DIR (the
-first process compiles every kernel, the second loads them from the cache) and compares.
+:func:`rows` is called by ``no_cache_probe.py`` in three processes: one that compiles every kernel
+into the cache (or loads it), one that certainly loads them from the cache, and one with no
+writable cache at all, which compiles every kernel afresh in memory. The test compares them:
+freshly compiled code gives the bits of code loaded from numba's cache. Run as a script, it prints
+the rows.
 """
 
 import hashlib
@@ -17,7 +20,8 @@ def digest(*arrays: np.ndarray) -> str:
     return h.hexdigest()[:16]
 
 
-def main() -> None:
+def rows() -> dict[str, str]:
+    """Name -> digest of every computation (compiles what is not cached)."""
     import cpg
     import graspopt as go
     from sim2d import default_scenario, run_episode
@@ -57,7 +61,11 @@ def main() -> None:
     one_lane = go.make_solver(probs[0], "native", lanes=1)
     r1 = one_lane.solve_arrays(*one_lane.arrays(probs))
     out["native1"] = digest(r1.x, r1.z)
-    for k, v in out.items():
+    return out
+
+
+def main() -> None:
+    for k, v in rows().items():
         print(k, v)
     sys.stdout.flush()
 

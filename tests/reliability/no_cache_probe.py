@@ -1,21 +1,16 @@
 """Use every numba-compiled path once and print one line per result (used by test_no_numba_cache.py).
 
-Run as a script in a subprocess: once where numba cannot cache anything, once with the cache, and
-the lines compared. Each line: ``name backend status digest`` (SHA-256 of the numbers).
+Run as a script in a subprocess: where numba cannot cache anything, and with the cache, and
+the lines compared. Each line: ``name backend status digest`` (SHA-256 of the numbers); the
+lines ``bits.NAME - - digest`` are :func:`bits_probe.rows` (every kernel, bit for bit).
 """
 
-import hashlib
 import sys
 from pathlib import Path
 
+import bits_probe  # (this script's folder is on sys.path)
 import numpy as np
-
-
-def digest(*arrays: np.ndarray) -> str:
-    h = hashlib.sha256()
-    for a in arrays:
-        h.update(np.ascontiguousarray(a).tobytes())
-    return h.hexdigest()[:16]
+from bits_probe import digest
 
 
 def main() -> None:
@@ -42,6 +37,7 @@ def main() -> None:
     out.append(("cpg", "numba", "-", digest(tr.final.u, tr.final.v)))
     ep = sim2d.run_episode(sim2d.default_scenario(diameter=0.075, duration=2.0, warmup=0.5))
     out.append(("episode", "kinematic", "-", digest(ep.u, ep.omega, ep.angle, ep.q, ep.tips)))
+    out.extend((f"bits.{k}", "-", "-", v) for k, v in bits_probe.rows().items())
     for row in out:
         print(*row)
     print("from", Path(go.__file__).parent)

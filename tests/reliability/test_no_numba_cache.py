@@ -45,12 +45,24 @@ def _run(args: list[str], env: dict[str, str], cwd: Path) -> subprocess.Complete
     return subprocess.run(args, capture_output=True, text=True, env=env, cwd=cwd, timeout=900)
 
 
-@pytest.mark.heavy(130)  # compiles every kernel into the cache, then again in memory
-def test_every_compiled_path_works_without_a_numba_cache(tmp_path):
-    # the packages with their cache (this process's environment) run first: on an empty cache they
-    # compile into the cache the other tests load from, early, instead of beside them
+BITS = {"kinematic", "cpg_batch", "pymunk", "native", "native64", "native1", "jacobian"}
+
+
+@pytest.mark.heavy(200)  # compiles every kernel into the cache (on a fresh clone), then again in memory
+def test_fresh_compiles_cached_loads_and_no_cache_give_the_same_bits(tmp_path):
+    """Every compiled path works without a writable cache, and fresh code gives the bits of cached code.
+
+    Three processes: the packages with their cache (this environment), which on an empty cache
+    compile into it (early, so the other tests load from it), then again, now loading every
+    kernel from it, then the packages with no writable cache anywhere, compiling every kernel
+    afresh in memory. Each prints the digests of ``bits_probe.rows`` (an episode, a CPG batch, a
+    pymunk episode, a native solve, 64- and 1-lane batches, a batched force Jacobian).
+    """
+    pytest.importorskip("pymunk")
+    first = _run([sys.executable, str(PROBE)], dict(os.environ), tmp_path)
+    assert first.returncode == 0, first.stderr[-3000:]
     ref = _run([sys.executable, str(PROBE)], dict(os.environ), tmp_path)
-    assert ref.returncode == 0, ref.stderr[-3000:]
+    assert ref.returncode == 0 and "compiling" not in ref.stderr, ref.stderr[-3000:]  # every kernel loaded
     env = _blocked(tmp_path)
     r = _run([sys.executable, str(PROBE)], env, tmp_path)
     assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr[-3000:]
@@ -61,10 +73,11 @@ def test_every_compiled_path_works_without_a_numba_cache(tmp_path):
     assert blocked["auto"] == ["clarabel", "OPTIMAL", "ok"]  # no cached kernel: auto answers with Clarabel
     assert blocked["many"][:2] == ["native", "OPTIMAL"]  # a batch goes to the native kernel, compiled in memory
     assert all(p.is_file() for p in (tmp_path / "pkgs").rglob("__pycache__"))  # nothing could be cached
-    # the same answers, bit for bit, as the packages with their cache
-    cached = _rows(ref.stdout)
-    for name in ("many", "native", "cpg", "episode"):
-        assert blocked[name] == cached[name], name
+    cached, fresh = _rows(ref.stdout), _rows(first.stdout)
+    assert {k[5:] for k in cached if k.startswith("bits.")} == BITS
+    for name in ("many", "native", "cpg", "episode", *(f"bits.{k}" for k in sorted(BITS))):
+        assert blocked[name] == cached[name], name  # compiled in memory = loaded from the cache
+        assert fresh[name] == cached[name], name  # (on a fresh clone: compiled into the cache = loaded)
     assert cached["auto"][1:] == ["OPTIMAL", "ok"]
     assert "NUMBA_CACHE_DIR" not in ref.stderr  # a writable cache: no warning
 

@@ -1,10 +1,5 @@
 """The kernel's packed structure (four arrays in, the same 19 arrays out) and the one-lane workspace."""
 
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -84,17 +79,6 @@ def test_work_sizes_cover_every_work_array():
     rows = work_sizes(n, m, st.Ki.size, st.Li.size, st.a_rows.size, st.soc_start.size)
     assert len(rows) == 35 and rows[-1] == N_SCALARS
     assert np.array_equal(np.diff(w.cut), rows) and w.floats.shape == (sum(rows), 1)
-
-
-@pytest.mark.heavy(150)  # compiles both kernel variants bounds-checked, into an empty cache
-def test_the_kernels_stay_inside_the_work_arrays_work_sizes_gives(tmp_path):
-    # every array access checked (NUMBA_BOUNDSCHECK): a work array work_sizes makes too short
-    # raises IndexError instead of writing into its neighbour (the probe's --short K shows it)
-    root = Path(__file__).resolve().parents[3]
-    env = dict(os.environ, NUMBA_BOUNDSCHECK="1", NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(root))
-    probe = Path(__file__).with_name("work_bounds_probe.py")
-    r = subprocess.run([sys.executable, str(probe)], capture_output=True, text=True, env=env, cwd=root, timeout=1800)
-    assert r.returncode == 0 and r.stdout.split() == ["ok"], r.stderr[-2000:]
 
 
 @pytest.mark.parametrize(("model", "n"), [("point", 2), ("soft_elliptic", 4)])

@@ -4,7 +4,6 @@ import os
 import re
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -66,36 +65,25 @@ def test_an_overlapping_argument_is_refused_where_the_arrays_enter():
         check_disjoint((block[:5], block[4:]), ())  # two written arrays
 
 
-SAFE_PROBE = textwrap.dedent(
-    """
-    import sys
-    import numpy as np
-    import graspopt as go
-    from graspopt.ipm import jit, numba_internals, settings
-    from tests.graspopt.helpers import random_feasible
-
-    print(numba_internals.SAFE, jit._NOALIAS == {}, "_nrt" in settings.INNER, "_nrt" in settings.BARE)
-    rng = np.random.default_rng(5)
-    ps = [random_feasible(rng, 3, "soft_elliptic", go.Objective.min_squared()) for _ in range(12)]
-    solver = go.make_solver(ps[0], "native", engine="numba")
-    one = np.concatenate([solver.solve(p).x for p in ps])
-    many = solver.solve_arrays(*solver.arrays(ps))
-    np.save(sys.argv[1], np.concatenate([one, many.x.ravel(), many.z.ravel()]))
-    """
-)
-
-
-@pytest.mark.heavy(90)  # compiles the kernels with numba's default options
-def test_the_safe_switch_turns_the_promises_off_and_changes_no_answer(tmp_path):
-    env = dict(os.environ, PYTHONPATH=str(ROOT), GRASPOPT_NUMBA_SAFE="1")
-    runs = {}
-    for safe in ("1", "0"):
-        env["GRASPOPT_NUMBA_SAFE"] = safe
-        out = tmp_path / f"safe{safe}.npy"
-        cmd = [sys.executable, "-c", SAFE_PROBE, str(out)]
-        r = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT, timeout=1800)
-        assert r.returncode == 0, r.stderr[-2000:]
-        runs[safe] = (r.stdout.split(), np.load(out))
-    assert runs["1"][0] == ["True", "True", "False", "False"]
-    assert runs["0"][0] == ["False", "False", "True", "True"]
-    np.testing.assert_array_equal(runs["1"][1], runs["0"][1])  # the same bits without the promises
+@pytest.mark.heavy(150)  # compiles both kernel variants bounds-checked and without the promises, into an empty cache
+def test_bounds_checked_kernels_without_the_promises_stay_inside_their_work_arrays_and_change_no_answer(tmp_path):
+    # one compile checks two things (tests/graspopt/ipm/work_bounds_probe.py): with every array
+    # access checked (NUMBA_BOUNDSCHECK), a work array work_sizes makes too short raises IndexError
+    # instead of writing into its neighbour (the probe's --short K shows it); and the kernels
+    # compiled without the promises (GRASPOPT_NUMBA_SAFE=1: numba's default options) give the
+    # bits of the kernels users run (this suite's cache, the promises on)
+    probe = str(Path(__file__).with_name("work_bounds_probe.py"))
+    checked = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_BOUNDSCHECK="1", GRASPOPT_NUMBA_SAFE="1")
+    checked["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+    run = [sys.executable, probe, str(tmp_path / "safe.npy")]
+    r = subprocess.run(run, capture_output=True, text=True, env=checked, cwd=ROOT, timeout=1800)
+    assert r.returncode == 0 and r.stdout.split() == ["True", "True", "False", "False", "ok"], r.stderr[-2000:]
+    users = {k: v for k, v in os.environ.items() if k not in ("NUMBA_BOUNDSCHECK", "GRASPOPT_NUMBA_SAFE")}
+    flags = "from graspopt.ipm import jit, numba_internals as n, settings as s; "
+    flags += 'print(n.SAFE, jit._NOALIAS == {}, "_nrt" in s.INNER, "_nrt" in s.BARE)'
+    f = subprocess.run([sys.executable, "-c", flags], capture_output=True, text=True, env=users, cwd=ROOT)
+    assert f.stdout.split() == ["False", "False", "True", "True"], f.stderr[-2000:]
+    run = [sys.executable, probe, "--answers-only", str(tmp_path / "fast.npy")]
+    r = subprocess.run(run, capture_output=True, text=True, env=dict(users, PYTHONPATH=str(ROOT)), cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-2000:]
+    np.testing.assert_array_equal(np.load(tmp_path / "safe.npy"), np.load(tmp_path / "fast.npy"))
