@@ -22,6 +22,7 @@ This module imports numba at import time; import it only through :mod:`cpg.integ
 from __future__ import annotations
 
 import os
+import warnings
 from typing import Any
 
 import numba as nb
@@ -37,8 +38,26 @@ _cfg: Any = _cfg_mod
 WIDE_VECTORS = "CPG_NUMBA_WIDE_VECTORS"
 
 
+def _wide_vectors_asked() -> bool:
+    """Whether ``CPG_NUMBA_WIDE_VECTORS`` asks for the tuning: 1/true/yes/on; 0/false/no/off or unset do not.
+
+    Any other value is read as 0 (numba's configuration left alone), with a warning naming it.
+    """
+    raw = os.environ.get(WIDE_VECTORS, "")
+    value = raw.strip().lower()
+    if value in ("1", "true", "yes", "on"):
+        return True
+    if value not in ("", "0", "false", "no", "off"):
+        warnings.warn(
+            f"cpg: {WIDE_VECTORS}={raw!r} is not one of 1/true/yes/on or 0/false/no/off: read as 0",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    return False
+
+
 def _tune_vector_width() -> None:
-    if os.environ.get(WIDE_VECTORS, "").strip().lower() not in ("1", "true", "yes", "on"):
+    if not _wide_vectors_asked():
         return
     if _cfg.CPU_FEATURES is not None:
         return
