@@ -83,6 +83,11 @@ class TickSettings(NamedTuple):
     slip_gain: float  #: grip raise per triggering tick [-]
     slip_max: float  #: largest grip factor [-]
     slip_keep: float  #: ``exp(-period / slip_decay)``: the raise left after one quiet tick [-]
+    slip_safe: float  #: friction use under which the raised grip may decay [-]
+    settle_ticks: int  #: ticks a finger has touched before the slip reflex reads it
+    friction_keep: (
+        float  #: ``exp(-period / friction_memory)``: what the friction estimate keeps of its drop per tick [-]
+    )
     contact_ticks: int  #: ticks without contact before the CPG is held
     rescue_speed: float  #: contact response: speed of the other group's corrective approach [m/s]
 
@@ -121,6 +126,8 @@ class ControlState(NamedTuple):
     angle_cmd: F64  #: (1,) Eq 12 integrated: the controller's object angle [rad]
     w_cmd: F64  #: (1,) Eq 12 command of this tick [rad/s]
     grip: F64  #: (1,) slip reflex: factor on the holding fingers' normal forces [-]
+    mu_seen: F64  #: (1,) slip reflex: the friction coefficient the hand has sensed [-]
+    slid: NDArray[np.int64]  #: (F,) slip reflex: ticks each settled finger has slid in a row
     touched: NDArray[np.int64]  #: (F,) reflexes: ticks each holding finger has touched in a row
     settled: NDArray[np.bool_]  #: (F,) reflexes: the holding finger has touched ``contact_ticks`` ticks in a row
     lost: NDArray[np.int64]  #: (2,) contact response: ticks a settled finger of each group has been without contact
@@ -228,6 +235,9 @@ def tick_settings(sc: Scenario) -> TickSettings:
         slip_gain=float(sc.slip_gain),
         slip_max=float(sc.slip_max),
         slip_keep=float(math.exp(-sc.control_period / sc.slip_decay)),
+        slip_safe=float(sc.slip_safe),
+        settle_ticks=int(sc.settle_ticks),
+        friction_keep=float(math.exp(-sc.control_period / sc.friction_memory)),
         contact_ticks=int(sc.contact_ticks),
         rescue_speed=float(sc.rescue_speed),
     )
@@ -281,6 +291,8 @@ def control_state(sc: Scenario, q_init: F64, tips0: F64) -> ControlState:
         angle_cmd=np.zeros(1),
         w_cmd=np.zeros(1),
         grip=np.ones(1),
+        mu_seen=np.full(1, float(sc.mu)),
+        slid=np.zeros(F, np.int64),
         touched=np.zeros(F, np.int64),
         settled=np.zeros(F, np.bool_),
         lost=np.zeros(2, np.int64),

@@ -291,6 +291,65 @@ def omega_command(st: ControlState, hand: HandConsts, c: TickSettings) -> None:
 
 
 @kernel
+def _firm(st: ControlState, hand: HandConsts, k: int, contact: BoolArray) -> bool:
+    """Whether group ``k`` holds firmly: in ROTATE, every finger of it settled and touching."""
+    if st.phase[k] != ROTATE:
+        return False
+    for i in range(st.hold.shape[0]):
+        if hand.finger_neuron[i] == k and not (st.settled[i] and contact[i]):
+            return False
+    return True
+
+
+@kernel
+def _slip_reflex(st: ControlState, hand: HandConsts, c: TickSettings, out: TickInput) -> None:
+    """Run the slip reflex on the grip factor (docs/paper_readings.md §5c): sensed friction, trigger, raise, decay.
+
+    A finger counts once it has touched ``settle_ticks`` ticks in a row. One that slides
+    (``slip >= slip_speed``) two ticks in a row is at the edge of its friction cone, so its
+    ``|f_t| / f_n`` is the friction there: ``mu_seen`` drops to it (and relaxes back to ``mu``
+    over ``friction_memory``). The grip never falls below ``mu / mu_seen``, the factor that gives
+    the GFO's forces, planned with ``mu``, the same friction use under ``mu_seen``. Trigger: a
+    counted finger slides, or its friction use ``|f_t| / (mu_seen f_n)`` reaches ``slip_use``
+    while the other group does not hold firmly (during a hand-over both pairs carry the object,
+    and the GFO plans the outgoing pair up to the cone). The grip decays only once every counted
+    finger's use is under ``slip_safe``.
+    """
+    contact, fn, slip, ft_norm = out.contact, out.normal_force, out.slip, out.tangential_norm
+    F = st.hold.shape[0]
+    for i in range(F):
+        counted = st.settled[i] and contact[i] and st.touched[i] >= c.settle_ticks
+        if counted and slip[i] >= c.slip_speed and fn[i] > 0.0 and ft_norm[i] == ft_norm[i]:
+            st.slid[i] += 1
+            if st.slid[i] >= 3:
+                st.mu_seen[0] = min(st.mu_seen[0], max(ft_norm[i] / fn[i], 0.01 * c.mu))
+        else:
+            st.slid[i] = 0
+    mu = st.mu_seen[0]
+    trigger = False
+    safe = True
+    for i in range(F):
+        if not (st.settled[i] and contact[i] and st.touched[i] >= c.settle_ticks):
+            continue
+        if slip[i] >= c.slip_speed:
+            trigger = True
+        elif fn[i] > 0.0 and ft_norm[i] == ft_norm[i]:
+            use = ft_norm[i] / (mu * fn[i])
+            if use >= c.slip_use and not _firm(st, hand, 1 - hand.finger_neuron[i], contact):
+                trigger = True
+            if use >= c.slip_safe:
+                safe = False
+    floor = min(c.slip_max, c.mu / mu)
+    if trigger:
+        st.grip[0] = min(c.slip_max, max(st.grip[0], floor) + c.slip_gain)
+    elif safe:
+        st.grip[0] = floor + (max(st.grip[0], floor) - floor) * c.slip_keep
+    else:
+        st.grip[0] = max(st.grip[0], floor)
+    st.mu_seen[0] = c.mu + (st.mu_seen[0] - c.mu) * c.friction_keep
+
+
+@kernel
 def reflexes(st: ControlState, hand: HandConsts, c: TickSettings, out: TickInput) -> None:
     """Run the slip reflex and the contact response (docs/paper_readings.md §5c) on what the hand senses.
 
@@ -304,7 +363,7 @@ def reflexes(st: ControlState, hand: HandConsts, c: TickSettings, out: TickInput
     finger out of contact for ``contact_ticks`` ticks holds the CPG and Eq 12 (``paused``) until
     every settled finger touches again.
     """
-    contact, fn, slip, ft_norm = out.contact, out.normal_force, out.slip, out.tangential_norm
+    contact = out.contact
     F = st.hold.shape[0]
     if not (c.slip_reflex or c.contact_response):
         return
@@ -318,17 +377,7 @@ def reflexes(st: ControlState, hand: HandConsts, c: TickSettings, out: TickInput
             if not st.hold[i]:
                 st.settled[i] = False
     if c.slip_reflex:
-        trigger = False
-        for i in range(F):
-            if st.settled[i] and contact[i]:
-                if slip[i] >= c.slip_speed:
-                    trigger = True
-                elif fn[i] > 0.0 and ft_norm[i] >= c.slip_use * c.mu * fn[i]:
-                    trigger = True
-        if trigger:
-            st.grip[0] = min(c.slip_max, st.grip[0] + c.slip_gain)
-        else:
-            st.grip[0] = 1.0 + (st.grip[0] - 1.0) * c.slip_keep
+        _slip_reflex(st, hand, c, out)
     if c.contact_response:
         paused = False
         for k in range(2):
@@ -339,10 +388,7 @@ def reflexes(st: ControlState, hand: HandConsts, c: TickSettings, out: TickInput
                         lost = True
             st.lost[k] = st.lost[k] + 1 if lost else 0
             j = 1 - k
-            firm = st.phase[j] == ROTATE  # the other group holds with every finger settled and touching
-            for i in range(F):
-                if hand.finger_neuron[i] == j and not (st.settled[i] and contact[i]):
-                    firm = False
+            firm = _firm(st, hand, j, contact)  # the other group holds with every finger settled and touching
             if st.lost[k] >= c.contact_ticks and not firm:
                 paused = True
             # corrective approach: the other group grasps at once if it is not on the object

@@ -74,24 +74,69 @@ def test_a_friction_drop_shows_in_the_contact_forces_cone() -> None:
     assert after.size == 9 and after.max() <= 0.3 * 1.01 and after.min() > 0.25
 
 
-def test_the_slip_reflex_raises_the_grip_in_the_tick_it_senses_slip() -> None:
-    sc = default_scenario(reflexes="slip")
+def _one_group_holds(reflexes: str = "slip", **changes: object):
+    """A controller whose group 0 holds in ROTATE (group 1 free); contact, f_n, slip and |f_t| to fill in."""
+    sc = default_scenario(reflexes=reflexes, **changes)
     ctl = Controller(sc)
     st, F = ctl.state, ctl.n_fingers
-    st.phase[:] = 2  # both groups hold
-    st.hold[:] = True
+    st.phase[:] = [2, 0]
+    st.hold[:] = ctl.hand.finger_neuron == 0
     contact, fn, slip, ft = np.ones(F, bool), np.ones(F), np.zeros(F), np.zeros(F)
-    out = TickInput(0.0, 0.0, contact, fn, ft, slip, True, st.tips, ft)
-    for _ in range(sc.contact_ticks):  # the fingers settle
+    return sc, ctl, TickInput(0.0, 0.0, contact, fn, ft, slip, True, st.tips, ft)
+
+
+def test_the_slip_reflex_raises_the_grip_in_the_tick_it_senses_slip() -> None:
+    sc, ctl, out = _one_group_holds()
+    st, ft = ctl.state, out.tangential_norm
+    ft[0] = 0.99 * sc.mu * out.normal_force[0]  # friction use 0.99 > slip_use 0.95 ...
+    for _ in range(sc.settle_ticks - 1):  # ... but the finger is still settling on the surface
         ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
     assert st.grip[0] == 1.0
-    ft[0] = 0.99 * sc.mu * fn[0]  # friction use 0.99 > slip_use 0.95
     ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
     assert st.grip[0] == 1.0 + sc.slip_gain  # raised in this very tick
+    ft[0] = 0.5 * (sc.slip_safe + sc.slip_use) * sc.mu * out.normal_force[0]  # under the trigger, not safe: kept
+    ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    assert st.grip[0] == 1.0 + sc.slip_gain
     ft[0] = 0.0
     ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
     assert 1.0 < st.grip[0] < 1.0 + sc.slip_gain  # and it decays once safe
     assert st.grip[0] == pytest.approx(1.0 + sc.slip_gain * math.exp(-sc.control_period / sc.slip_decay))
+    assert st.mu_seen[0] == pytest.approx(sc.mu)  # nothing slid: the friction is what was assumed
+
+
+def test_at_a_hand_over_friction_use_does_not_trigger_but_a_slide_does() -> None:
+    sc, ctl, out = _one_group_holds()
+    st, ft, slip = ctl.state, out.tangential_norm, out.slip
+    st.phase[:] = [2, 2]  # both groups hold, every finger touching: the GFO plans the outgoing pair to the cone
+    st.hold[:] = True
+    for _ in range(sc.settle_ticks):
+        ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    ft[0] = 0.99 * sc.mu * out.normal_force[0]
+    ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    assert st.grip[0] == 1.0
+    slip[0] = 2.0 * sc.slip_speed
+    ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    assert st.grip[0] == 1.0 + sc.slip_gain
+
+
+def test_a_finger_that_keeps_sliding_tells_the_friction_and_the_grip_keeps_up_with_it() -> None:
+    sc, ctl, out = _one_group_holds(friction_memory=5.0)
+    st, ft, slip, fn = ctl.state, out.tangential_norm, out.slip, out.normal_force
+    for _ in range(sc.settle_ticks):
+        ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    ft[0], slip[0] = 0.2 * fn[0], 2.0 * sc.slip_speed  # sliding under |f_t| = 0.2 f_n: the friction is 0.2
+    for _ in range(2):
+        ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    assert st.mu_seen[0] == pytest.approx(sc.mu)  # two ticks may be a hand-over's jolt
+    ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    keep = math.exp(-sc.control_period / 5.0)
+    assert st.mu_seen[0] == pytest.approx(sc.mu + (0.2 - sc.mu) * keep)
+    ft[0], slip[0] = 0.0, 0.0  # held again: the raise decays, but not under mu / mu_seen
+    for _ in range(500):
+        ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+        assert st.grip[0] >= sc.mu / st.mu_seen[0] - 1e-12
+    assert 1.0 < st.grip[0] < sc.mu / 0.2  # the friction estimate relaxes back over friction_memory
+    assert st.mu_seen[0] == pytest.approx(sc.mu + (0.2 - sc.mu) * keep**501)
 
 
 def test_the_grip_raises_the_measured_normal_force_within_one_tick() -> None:
@@ -259,6 +304,12 @@ def test_no_reflexes_give_the_bits_of_the_controller_before_them(tmp_path: Path)
         ({"slip_gain": -1.0}, "slip_gain"),
         ({"slip_max": 0.5}, "slip_max"),
         ({"slip_decay": 0.0}, "slip_decay"),
+        ({"slip_safe": 0.0}, "slip_safe"),
+        ({"slip_safe": 0.99}, "slip_safe"),  # above slip_use
+        ({"settle_ticks": 0}, "settle_ticks"),
+        ({"settle_ticks": 1.5}, "settle_ticks"),
+        ({"friction_memory": 0.0}, "friction_memory"),
+        ({"friction_memory": "long"}, "friction_memory"),
         ({"contact_ticks": 0}, "contact_ticks"),
         ({"contact_ticks": 2.5}, "contact_ticks"),
         ({"rescue_speed": 0.0}, "rescue_speed"),
