@@ -302,11 +302,17 @@ def _firm(st: ControlState, hand: HandConsts, k: int, contact: BoolArray) -> boo
 
 
 @kernel
+def _counted(st: ControlState, c: TickSettings, contact: BoolArray, i: int) -> bool:
+    """Whether the slip reflex reads finger ``i``: settled, touching, for ``settle_ticks`` ticks in a row."""
+    return st.settled[i] and contact[i] and st.touched[i] >= c.settle_ticks
+
+
+@kernel
 def _slip_reflex(st: ControlState, hand: HandConsts, c: TickSettings, out: TickInput) -> None:
     """Run the slip reflex on the grip factor (docs/paper_readings.md §5c): sensed friction, trigger, raise, decay.
 
     A finger counts once it has touched ``settle_ticks`` ticks in a row. One that slides
-    (``slip >= slip_speed``) two ticks in a row is at the edge of its friction cone, so its
+    (``slip >= slip_speed``) three ticks in a row is at the edge of its friction cone, so its
     ``|f_t| / f_n`` is the friction there: ``mu_seen`` drops to it (and relaxes back to ``mu``
     over ``friction_memory``). The grip never falls below ``mu / mu_seen``, the factor that gives
     the GFO's forces, planned with ``mu``, the same friction use under ``mu_seen``. Trigger: a
@@ -318,8 +324,7 @@ def _slip_reflex(st: ControlState, hand: HandConsts, c: TickSettings, out: TickI
     contact, fn, slip, ft_norm = out.contact, out.normal_force, out.slip, out.tangential_norm
     F = st.hold.shape[0]
     for i in range(F):
-        counted = st.settled[i] and contact[i] and st.touched[i] >= c.settle_ticks
-        if counted and slip[i] >= c.slip_speed and fn[i] > 0.0 and ft_norm[i] == ft_norm[i]:
+        if _counted(st, c, contact, i) and slip[i] >= c.slip_speed and fn[i] > 0.0 and ft_norm[i] == ft_norm[i]:
             st.slid[i] += 1
             if st.slid[i] >= 3:
                 st.mu_seen[0] = min(st.mu_seen[0], max(ft_norm[i] / fn[i], 0.01 * c.mu))
@@ -329,7 +334,7 @@ def _slip_reflex(st: ControlState, hand: HandConsts, c: TickSettings, out: TickI
     trigger = False
     safe = True
     for i in range(F):
-        if not (st.settled[i] and contact[i] and st.touched[i] >= c.settle_ticks):
+        if not _counted(st, c, contact, i):
             continue
         if slip[i] >= c.slip_speed:
             trigger = True
@@ -356,12 +361,10 @@ def reflexes(st: ControlState, hand: HandConsts, c: TickSettings, out: TickInput
     ``out`` is the plant's output (:func:`after_plant`). A holding finger is *settled* once it
     has touched for ``contact_ticks`` ticks in a row (until its group stops holding): a finger
     arriving on the surface, still pressing up to its force, neither triggers the reflex nor
-    counts as lost. Slip reflex: a settled finger in contact whose friction use
-    ``|f_t| / (mu f_n)`` reaches ``slip_use``, or whose slip reaches ``slip_speed``, raises
-    ``grip`` by ``slip_gain`` (at most ``slip_max``) this tick; a tick without a trigger lets it
-    decay, ``grip = 1 + (grip - 1) slip_keep``. Contact response: a group in ROTATE with a settled
-    finger out of contact for ``contact_ticks`` ticks holds the CPG and Eq 12 (``paused``) until
-    every settled finger touches again.
+    counts as lost. Slip reflex: :func:`_slip_reflex` (the grip raised by ``slip_gain``, at most
+    ``slip_max``, in the tick a counted finger slides or nears its cone). Contact response: a
+    group in ROTATE with a settled finger out of contact for ``contact_ticks`` ticks holds the CPG
+    and Eq 12 (``paused``) until every settled finger touches again.
     """
     contact = out.contact
     F = st.hold.shape[0]
