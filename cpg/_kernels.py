@@ -21,8 +21,8 @@ This module imports numba at import time; import it only through :mod:`cpg.integ
 
 from __future__ import annotations
 
+import logging
 import os
-import warnings
 from typing import Any
 
 import numba as nb
@@ -48,10 +48,8 @@ def _wide_vectors_asked() -> bool:
     if value in ("1", "true", "yes", "on"):
         return True
     if value not in ("", "0", "false", "no", "off"):
-        warnings.warn(
-            f"cpg: {WIDE_VECTORS}={raw!r} is not one of 1/true/yes/on or 0/false/no/off: read as 0",
-            RuntimeWarning,
-            stacklevel=2,
+        logging.getLogger("cpg").warning(
+            "cpg: %s=%r is not one of 1/true/yes/on or 0/false/no/off: read as 0", WIDE_VECTORS, raw
         )
     return False
 

@@ -251,8 +251,8 @@ class Scenario:
     reflexes : tuple of {"slip", "contact"}
         The slip reflex (on the grip) and the contact response (on the CPG's phase); ``()`` is
         the paper's controller. Their constants (docs/paper_readings.md §5c has the equations):
-        ``slip_use`` and ``slip_safe`` (friction use that triggers the slip reflex and under which
-        its raise may decay, ``0 < slip_safe <= slip_use <= 1``), ``slip_speed`` [m/s],
+        ``slip_use`` (friction use that triggers the slip reflex, in (0, 1]) and ``slip_safe``
+        (the fraction of ``slip_use`` under which its raise may decay, in (0, 1]), ``slip_speed`` [m/s],
         ``slip_gain`` and ``slip_max`` (grip factor raise per triggering tick and its largest
         value), ``slip_decay`` [s], ``settle_ticks`` (ticks a finger touches before the reflex reads
         it), ``friction_memory`` [s] (how long the friction sensed in a slide is remembered),
@@ -293,7 +293,7 @@ class Scenario:
     slip_gain: float = 3.0
     slip_max: float = 20.0
     slip_decay: float = 1.0
-    slip_safe: float = 0.8
+    slip_safe: float = 0.84
     settle_ticks: int = 10
     friction_memory: float = 10.0
     contact_ticks: int = 3
@@ -348,8 +348,6 @@ class Scenario:
         s(self, "slip_max", _num("slip_max", self.slip_max, 1.0))
         s(self, "slip_decay", _num("slip_decay", self.slip_decay, 0.0, strict=True))
         s(self, "slip_safe", _num("slip_safe", self.slip_safe, 0.0, 1.0, strict=True))
-        if self.slip_safe > self.slip_use:
-            raise ScenarioError("slip_safe", self.slip_safe, f"in (0, slip_use = {self.slip_use:g}]")
         s(self, "settle_ticks", _count("settle_ticks", self.settle_ticks, 1, 10_000))
         s(self, "friction_memory", _num("friction_memory", self.friction_memory, 0.0, strict=True))
         s(self, "contact_ticks", _count("contact_ticks", self.contact_ticks, 1, 10_000))

@@ -83,7 +83,7 @@ class TickSettings(NamedTuple):
     slip_gain: float  #: grip raise per triggering tick [-]
     slip_max: float  #: largest grip factor [-]
     slip_keep: float  #: ``exp(-period / slip_decay)``: the raise left after one quiet tick [-]
-    slip_safe: float  #: friction use under which the raised grip may decay [-]
+    slip_safe: float  #: friction use under which the raised grip may decay: ``slip_safe * slip_use`` [-]
     settle_ticks: int  #: ticks a finger has touched before the slip reflex reads it
     friction_keep: (
         float  #: ``exp(-period / friction_memory)``: what the friction estimate keeps of its drop per tick [-]
@@ -235,7 +235,7 @@ def tick_settings(sc: Scenario) -> TickSettings:
         slip_gain=float(sc.slip_gain),
         slip_max=float(sc.slip_max),
         slip_keep=float(math.exp(-sc.control_period / sc.slip_decay)),
-        slip_safe=float(sc.slip_safe),
+        slip_safe=float(sc.slip_safe * sc.slip_use),
         settle_ticks=int(sc.settle_ticks),
         friction_keep=float(math.exp(-sc.control_period / sc.friction_memory)),
         contact_ticks=int(sc.contact_ticks),

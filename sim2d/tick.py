@@ -319,7 +319,8 @@ def _slip_reflex(st: ControlState, hand: HandConsts, c: TickSettings, out: TickI
     counted finger slides, or its friction use ``|f_t| / (mu_seen f_n)`` reaches ``slip_use``
     while the other group does not hold firmly (during a hand-over both pairs carry the object,
     and the GFO plans the outgoing pair up to the cone). The grip decays only once every counted
-    finger's use is under ``slip_safe``.
+    finger's use is under ``slip_safe`` (:class:`~sim2d.state.TickSettings`: ``slip_safe *
+    slip_use`` of the scenario's).
     """
     contact, fn, slip, ft_norm = out.contact, out.normal_force, out.slip, out.tangential_norm
     F = st.hold.shape[0]
@@ -338,18 +339,18 @@ def _slip_reflex(st: ControlState, hand: HandConsts, c: TickSettings, out: TickI
             continue
         if slip[i] >= c.slip_speed:
             trigger = True
-        elif fn[i] > 0.0 and ft_norm[i] == ft_norm[i]:
+        elif fn[i] > 0.0 and mu > 0.0 and ft_norm[i] == ft_norm[i]:  # (mu = 0: no friction to use)
             use = ft_norm[i] / (mu * fn[i])
             if use >= c.slip_use and not _firm(st, hand, 1 - hand.finger_neuron[i], contact):
                 trigger = True
             if use >= c.slip_safe:
                 safe = False
-    floor = min(c.slip_max, c.mu / mu)
+    floor = 1.0 if mu >= c.mu else min(c.slip_max, c.mu / mu)
     if trigger:
         st.grip[0] = min(c.slip_max, max(st.grip[0], floor) + c.slip_gain)
     elif safe:
         st.grip[0] = floor + (max(st.grip[0], floor) - floor) * c.slip_keep
-    else:
+    else:  # kept (never under the floor)
         st.grip[0] = max(st.grip[0], floor)
     st.mu_seen[0] = c.mu + (st.mu_seen[0] - c.mu) * c.friction_keep
 

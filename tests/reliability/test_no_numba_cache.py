@@ -62,7 +62,11 @@ def test_fresh_compiles_cached_loads_and_no_cache_give_the_same_bits(tmp_path):
     first = _run([sys.executable, str(PROBE)], dict(os.environ), tmp_path)
     assert first.returncode == 0, first.stderr[-3000:]
     ref = _run([sys.executable, str(PROBE)], dict(os.environ), tmp_path)
-    assert ref.returncode == 0 and "compiling" not in ref.stderr, ref.stderr[-3000:]  # every kernel loaded
+    assert ref.returncode == 0 and "compiling" not in ref.stderr, ref.stderr[-3000:]  # (graspopt says when it compiles)
+    import graspopt
+
+    cache = Path(os.environ.get("NUMBA_CACHE_DIR") or Path(graspopt.__file__).resolve().parents[1])
+    assert any(cache.rglob("*.nbi"))  # the packages' cache holds index files: the kernels were loaded from it
     env = _blocked(tmp_path)
     r = _run([sys.executable, str(PROBE)], env, tmp_path)
     assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr[-3000:]

@@ -94,7 +94,7 @@ def test_the_slip_reflex_raises_the_grip_in_the_tick_it_senses_slip() -> None:
     assert st.grip[0] == 1.0
     ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
     assert st.grip[0] == 1.0 + sc.slip_gain  # raised in this very tick
-    ft[0] = 0.5 * (sc.slip_safe + sc.slip_use) * sc.mu * out.normal_force[0]  # under the trigger, not safe: kept
+    ft[0] = 0.5 * (sc.slip_safe + 1.0) * sc.slip_use * sc.mu * out.normal_force[0]  # under the trigger, not safe: kept
     ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
     assert st.grip[0] == 1.0 + sc.slip_gain
     ft[0] = 0.0
@@ -137,6 +137,53 @@ def test_a_finger_that_keeps_sliding_tells_the_friction_and_the_grip_keeps_up_wi
         assert st.grip[0] >= sc.mu / st.mu_seen[0] - 1e-12
     assert 1.0 < st.grip[0] < sc.mu / 0.2  # the friction estimate relaxes back over friction_memory
     assert st.mu_seen[0] == pytest.approx(sc.mu + (0.2 - sc.mu) * keep**501)
+
+
+def test_only_an_unbroken_slide_of_three_ticks_tells_the_friction() -> None:
+    sc, ctl, out = _one_group_holds()
+    st, ft, slip, fn = ctl.state, out.tangential_norm, out.slip, out.normal_force
+    for _ in range(sc.settle_ticks):
+        ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    ft[0] = 0.2 * fn[0]
+    for sliding in (True, True, False, True, True):  # two jolts, not one slide
+        slip[0] = 2.0 * sc.slip_speed if sliding else 0.0
+        ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    assert st.mu_seen[0] == sc.mu
+
+
+def test_what_the_friction_estimate_does_not_read() -> None:
+    sc, ctl, out = _one_group_holds()
+    st, ft, slip, fn = ctl.state, out.tangential_norm, out.slip, out.normal_force
+    for _ in range(sc.settle_ticks):
+        ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    slip[0] = 2.0 * sc.slip_speed
+    ft[0] = np.nan  # a plant that does not measure |f_t|: the slide triggers, the friction stays
+    for _ in range(4):
+        ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    assert st.mu_seen[0] == sc.mu and st.grip[0] == 1.0 + 4 * sc.slip_gain
+    ft[0], fn[0] = 0.1, 0.0  # no normal force: nothing to divide by
+    for _ in range(4):
+        ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    assert st.mu_seen[0] == sc.mu
+    ft[0], fn[0] = 0.0, 1.0  # sliding with no tangential force at all: the estimate stops at 1 % of mu
+    for _ in range(3):
+        ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    assert st.mu_seen[0] == pytest.approx(sc.mu + (0.01 * sc.mu - sc.mu) * ctl.settings.friction_keep)
+
+
+def test_a_frictionless_hand_has_no_friction_to_use_and_no_floor() -> None:
+    sc, ctl, out = _one_group_holds(mu=0.0)
+    st, ft = ctl.state, out.tangential_norm
+    ft[0] = 0.5
+    with np.errstate(all="raise"):
+        for _ in range(sc.settle_ticks + 5):
+            ctl.tick.reflexes(st, ctl.hand, ctl.settings, out)
+    assert st.grip[0] == 1.0 and st.mu_seen[0] == 0.0
+
+
+def test_slip_safe_is_a_fraction_of_slip_use_so_any_slip_use_is_accepted() -> None:
+    sc = default_scenario(reflexes="slip", slip_use=0.5)
+    assert sc.slip_safe == 0.84 and Controller(sc).settings.slip_safe == pytest.approx(0.42)
 
 
 def test_the_grip_raises_the_measured_normal_force_within_one_tick() -> None:
@@ -305,7 +352,7 @@ def test_no_reflexes_give_the_bits_of_the_controller_before_them(tmp_path: Path)
         ({"slip_max": 0.5}, "slip_max"),
         ({"slip_decay": 0.0}, "slip_decay"),
         ({"slip_safe": 0.0}, "slip_safe"),
-        ({"slip_safe": 0.99}, "slip_safe"),  # above slip_use
+        ({"slip_safe": 1.5}, "slip_safe"),
         ({"settle_ticks": 0}, "settle_ticks"),
         ({"settle_ticks": 1.5}, "settle_ticks"),
         ({"friction_memory": 0.0}, "friction_memory"),

@@ -75,7 +75,7 @@ def test_bounds_checked_kernels_without_the_promises_stay_inside_their_work_arra
     probe = str(Path(__file__).with_name("work_bounds_probe.py"))
     checked = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_BOUNDSCHECK="1", GRASPOPT_NUMBA_SAFE="1")
     checked["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
-    run = [sys.executable, probe, str(tmp_path / "safe.npy")]
+    run = [sys.executable, probe, "--out", str(tmp_path / "safe.npy")]
     r = subprocess.run(run, capture_output=True, text=True, env=checked, cwd=ROOT, timeout=1800)
     assert r.returncode == 0 and r.stdout.split() == ["True", "True", "False", "False", "ok"], r.stderr[-2000:]
     users = {k: v for k, v in os.environ.items() if k not in ("NUMBA_BOUNDSCHECK", "GRASPOPT_NUMBA_SAFE")}

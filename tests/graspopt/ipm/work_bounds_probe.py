@@ -5,7 +5,7 @@ empty ``NUMBA_CACHE_DIR``: every array access of the compiled kernels is then ch
 work array that :func:`graspopt.ipm.layout.work_sizes` makes too short raises IndexError
 instead of writing into its neighbour, and the kernels are compiled without the promises
 :mod:`graspopt.ipm.numba_internals` makes (no noalias, NRT, wrappers or dispatch bypass). It
-prints the switch's state and "ok", and saves :func:`answers` to the path given; the test
+prints the switch's state and "ok", and saves :func:`answers` to ``--out PATH``; the test
 compares those answers with the ones of the kernels as users run them (``--answers-only PATH``
 computes only them). ``--short K`` makes work array ``K`` one row short (the proof that the
 check can fail).
@@ -65,7 +65,8 @@ def main() -> None:
                     ps = [make(rng, n, model, obj) for _ in range(70)]  # more than 64: lanes are refilled
                     one.solve_arrays(*one.arrays(ps))  # the 64-lane kernel, each work array its own
     print("ok")
-    answers(sys.argv[1])
+    if "--out" in sys.argv:
+        answers(sys.argv[sys.argv.index("--out") + 1])
 
 
 if __name__ == "__main__":
