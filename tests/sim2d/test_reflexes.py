@@ -50,14 +50,19 @@ def test_an_impulse_changes_the_angular_momentum_by_its_magnitude(plant: str) ->
     assert w[4] == pytest.approx(0.0, abs=1e-12) and w[6] == pytest.approx(J / inertia, rel=1e-3)
 
 
+def _surface_tips(sc) -> np.ndarray:
+    """The contact points (4, 3) [m] on the object's surface at the fingers' base angles, in the grasp plane."""
+    ang = np.array(sc.hand.base_angles)
+    return np.stack([sc.radius * np.cos(ang), sc.radius * np.sin(ang), np.zeros(4)], 1)
+
+
 def test_a_friction_drop_shows_in_the_contact_forces_cone() -> None:
     pytest.importorskip("mujoco")
     from sim2d.plants.mujoco_ import MujocoPlant
 
     sc = default_scenario(plant="mujoco", disturbances="friction_drop:t=2.0,magnitude=0.3")
     p = MujocoPlant(sc)
-    ang = np.array(sc.hand.base_angles)
-    tips = np.stack([sc.radius * np.cos(ang), sc.radius * np.sin(ang), np.zeros(4)], 1)
+    tips = _surface_tips(sc)
     use = []
     for n in range(300):
         hold = np.ones(4, bool) if n < 100 else np.array([True, False, True, False])
@@ -192,8 +197,7 @@ def test_the_grip_raises_the_measured_normal_force_within_one_tick() -> None:
 
     sc = default_scenario(plant="mujoco")
     p = MujocoPlant(sc)
-    ang = np.array(sc.hand.base_angles)
-    tips = np.stack([sc.radius * np.cos(ang), sc.radius * np.sin(ang), np.zeros(4)], 1)
+    tips = _surface_tips(sc)
     hold = np.ones(4, bool)
     for _ in range(100):
         before = p.step(tips, hold, 0.0).normal_force.copy()
@@ -451,8 +455,7 @@ def test_a_lone_finger_does_not_shove_the_object_away() -> None:
 
     sc = default_scenario(plant="mujoco", disturbances="push_off:t=1.0,finger=2,duration=0.5")
     p = MujocoPlant(sc)
-    ang = np.array(sc.hand.base_angles)
-    tips = np.stack([sc.radius * np.cos(ang), sc.radius * np.sin(ang), np.zeros(4)], 1)
+    tips = _surface_tips(sc)
     hold = np.array([True, False, True, False])
     t = tips.copy()
     t[[1, 3]] *= 1.3
@@ -474,8 +477,7 @@ def test_the_grip_squeezes_only_opposed_fingers() -> None:
 
     sc = default_scenario(plant="mujoco", disturbances="push_off:t=0.5,finger=3,duration=5.0")
     p = MujocoPlant(sc)
-    ang = np.array(sc.hand.base_angles)
-    tips = np.stack([sc.radius * np.cos(ang), sc.radius * np.sin(ang), np.zeros(4)], 1)
+    tips = _surface_tips(sc)
     hold = np.ones(4, bool)  # finger 3 is pulled off: 0 and 2 are opposed, 1 has no partner
     for _ in range(150):
         before = p.step(tips, hold, 0.0).normal_force.copy()
