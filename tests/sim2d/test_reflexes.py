@@ -27,9 +27,8 @@ BEFORE = "3362c39"
 
 def _away(sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
     """Contact-point targets 10 mm off the surface (nobody touches) and no holding finger."""
-    ang = np.array(sc.hand.base_angles)
-    r = sc.radius + 0.01
-    return np.stack([r * np.cos(ang), r * np.sin(ang), np.zeros(ang.size)], 1), np.zeros(ang.size, bool)
+    tips = _surface_tips(sc, off=0.01)
+    return tips, np.zeros(len(tips), bool)
 
 
 @pytest.mark.parametrize("plant", ["pymunk", "mujoco"])
@@ -50,10 +49,11 @@ def test_an_impulse_changes_the_angular_momentum_by_its_magnitude(plant: str) ->
     assert w[4] == pytest.approx(0.0, abs=1e-12) and w[6] == pytest.approx(J / inertia, rel=1e-3)
 
 
-def _surface_tips(sc) -> np.ndarray:
-    """The contact points (4, 3) [m] on the object's surface at the fingers' base angles, in the grasp plane."""
+def _surface_tips(sc: Scenario, off: float = 0.0) -> np.ndarray:
+    """Contact points (F, 3) [m] ``off`` outside the object's surface at the fingers' base angles."""
     ang = np.array(sc.hand.base_angles)
-    return np.stack([sc.radius * np.cos(ang), sc.radius * np.sin(ang), np.zeros(4)], 1)
+    r = sc.radius + off
+    return np.stack([r * np.cos(ang), r * np.sin(ang), np.zeros(ang.size)], 1)
 
 
 def test_a_friction_drop_shows_in_the_contact_forces_cone() -> None:
